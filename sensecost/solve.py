@@ -5,20 +5,32 @@ environment steps left before the time limit, the agent picks an action ``a`` an
 repetition count ``k`` in ``1..k_max``. The action is executed ``k`` times without observing,
 stopping early when a step ends the episode (a ``GOAL`` or ``FAIL`` outcome) or when the
 time limit is reached (truncation: nothing is earned beyond it). A macro-step that executed
-``k'`` steps earns ``sum_{j<k'} gamma^j (r_ext_j + r_int_j)`` with ``r_int_0 = 0`` and
-``r_int_j = cost`` for ``j >= 1``; the next decision's value is discounted by ``gamma^k'``.
+``k'`` steps earns ``sum_{j<k'} gamma^j (r_ext_j + r_int_j)``; the next decision's value is
+discounted by ``gamma^k'``. The intrinsic rewards depend on ``cost_mode``, with the cost
+``c = cost`` a magnitude (``c >= 0``, in units of the extrinsic reward) in both:
+
+- ``"skip_reward"`` (the default; thesis eq. 3.1 read literally): ``r_int_0 = 0`` on the
+  observed first step and ``r_int_j = +c`` for ``j >= 1``, each executed step that was not
+  observed. Undiscounted, an episode's total return is ``ext + c * (steps - decisions)``.
+- ``"observation_cost"`` (thesis chapter 1 and section 3.2: "observe at a cost, or skip
+  sensing at no cost"): ``r_int_0 = -c`` on the observed first step of each macro-step, that
+  is ``-c`` once per decision, and ``r_int_j = 0`` for ``j >= 1``. Undiscounted, an
+  episode's total return is ``ext - c * decisions``.
+
 The objective is the expected discounted sum of these (the *total return*); the
-*extrinsic return* is the same sum without the ``r_int`` terms.
+*extrinsic return* is the same sum without the ``r_int`` terms. Write ``i0`` for the
+intrinsic reward of a macro's first step and ``i1`` for that of each later step
+(``(0, c)`` or ``(-c, 0)``).
 
 The recursion runs over (state, steps left) with a table of committed repetitions:
 
 - ``C_h[s, a, m]``: the value at ``s`` with ``h`` steps left when ``m`` more repetitions of
   ``a`` are already committed (``m = 0``: a decision is due, ``C_h[s, a, 0] = V_h(s)``);
   ``V_0 = 0`` (truncation) and absorbing states have value 0.
-- the macro value ``Qm_h[s, a, k] = E[r + gamma * (1 - done) * C_{h-1}[s', a, k - 1]]``;
-- ``C_h[s, a, m] = E[r + cost + gamma * (1 - done) * C_{h-1}[s', a, m - 1]]`` for ``m >= 1``,
-  that is ``Qm_h[s, a, m] + cost`` (the cost is earned by the step itself, which always runs
-  when ``h >= 1``);
+- the macro value ``Qm_h[s, a, k] = E[r + i0 + gamma * (1 - done) * C_{h-1}[s', a, k - 1]]``
+  (the first step always runs when ``h >= 1``, so ``i0`` is always earned);
+- ``C_h[s, a, m] = E[r + i1 + gamma * (1 - done) * C_{h-1}[s', a, m - 1]]`` for ``m >= 1``,
+  that is ``Qm_h[s, a, m] - i0 + i1`` (the intrinsic reward is earned by the step itself);
 - ``V_h(s) = max_{a, k} Qm_h[s, a, k]``.
 
 Expectations are over the outcome slots of the ``TabularMDP`` arrays (padded slots have
@@ -32,6 +44,11 @@ order (``(0, 1), (0, 2), ..., (0, k_max), (1, 1), ...``) is chosen. The toleranc
 absorbs floating-point rounding between macros that are equal in exact arithmetic (for
 example a ``k`` larger than the steps left, which is the same as ``k = h``), so the
 smallest such ``k`` wins.
+
+Path facts do not depend on rewards or costs, only on the positive-probability support of
+the transitions: ``shortest_path`` (fewest steps to a ``GOAL`` outcome), ``goal_step_counts``
+(at which exact episode lengths a ``GOAL`` outcome is possible) and ``fewest_decisions``
+(fewest macros ``(a, k)`` to a ``GOAL`` outcome).
 """
 
 from __future__ import annotations
@@ -45,6 +62,9 @@ from sensecost.envs.mdp import TabularMDP
 
 #: Relative tolerance under which two macro values count as a tie (see module docstring).
 TIE_TOLERANCE = 1e-12
+
+#: The readings of the sensing cost (see the module docstring), the default first.
+COST_MODES = ("skip_reward", "observation_cost")
 
 # Channels of the policy evaluation (``evaluate_policy``), in this order.
 EVAL_CHANNELS = ("extrinsic_return", "total_return", "steps", "decisions", "success")
@@ -61,11 +81,15 @@ class Solution:
     Attributes:
         env: the MDP's name.
         k_max: the largest repetition count a decision may choose (1: primitive actions).
-        cost: c, the intrinsic reward of each executed step that was not observed.
+        cost: c >= 0, the magnitude of the sensing cost (units of the extrinsic reward).
+        cost_mode: ``"skip_reward"`` (``+c`` on each executed step that was not observed)
+            or ``"observation_cost"`` (``-c`` once per decision, on its observed first
+            step); see the module docstring.
         gamma: the discount factor per environment step.
         horizon: the time limit in environment steps (``max_steps``).
         optimal_total_return: the largest expected discounted total return (extrinsic plus
-            intrinsic rewards) of any policy over macros ``(a, k)``, ``k <= k_max``.
+            intrinsic rewards under ``cost_mode``) of any policy over macros ``(a, k)``,
+            ``k <= k_max``.
         optimal_extrinsic_return: the largest expected discounted extrinsic return (cost
             ignored). It equals the optimum over primitive actions, since ``k = 1`` is
             allowed and open-loop repetition never beats observing.
@@ -94,6 +118,7 @@ class Solution:
     env: str
     k_max: int
     cost: float
+    cost_mode: str
     gamma: float
     horizon: int
     optimal_total_return: float
@@ -125,7 +150,9 @@ class Solution:
         return out
 
 
-def _check(k_max: int, cost: float, gamma: float, horizon: int) -> None:
+def _check(
+    k_max: int, cost: float, gamma: float, horizon: int, cost_mode: str = "skip_reward"
+) -> None:
     if int(k_max) != k_max or k_max < 1:
         raise ValueError(f"k_max must be an integer >= 1, got {k_max!r}")
     if int(horizon) != horizon or horizon < 0:
@@ -134,6 +161,21 @@ def _check(k_max: int, cost: float, gamma: float, horizon: int) -> None:
         raise ValueError(f"gamma must be in [0, 1], got {gamma!r}")
     if not np.isfinite(cost):
         raise ValueError(f"cost must be a finite number, got {cost!r}")
+    _check_cost_mode(cost_mode)
+
+
+def _check_cost_mode(cost_mode: str) -> None:
+    if cost_mode not in COST_MODES:
+        allowed = ", ".join(repr(m) for m in COST_MODES)
+        raise ValueError(f"cost_mode must be one of {allowed}, got {cost_mode!r}")
+
+
+def _intrinsic(cost: float, cost_mode: str) -> tuple[float, float]:
+    """``(i0, i1)``: the intrinsic reward of a macro's first (observed) step and of each
+    later (unobserved) step, for a cost magnitude ``cost`` under ``cost_mode``."""
+    if cost_mode == "observation_cost":
+        return -cost, 0.0
+    return 0.0, cost
 
 
 class _Arrays:
@@ -159,15 +201,28 @@ class _Arrays:
         return (weights * gathered).sum(axis=2)
 
 
-def _optimise(arr: _Arrays, k_max: int, cost: float, gamma: float, horizon: int):
-    """V (H+1, S) and the greedy macro policy (H+1, S, 2) as [a, k] (-1 where undefined)."""
+def _optimise(
+    arr: _Arrays,
+    k_max: int,
+    cost: float,
+    gamma: float,
+    horizon: int,
+    cost_mode: str = "skip_reward",
+):
+    """V (H+1, S) and the greedy macro policy (H+1, S, 2) as [a, k] (-1 where undefined).
+
+    ``cost`` is the magnitude c and ``cost_mode`` one of ``COST_MODES`` (module docstring).
+    """
+    first, later = _intrinsic(cost, cost_mode)
     n_s, n_a = arr.n_states, arr.n_actions
     values = np.zeros((horizon + 1, n_s))
     policy = np.full((horizon + 1, n_s, 2), -1, dtype=np.int64)
     committed = np.zeros((n_s, n_a, k_max))  # C_{h-1}[s, a, m], m = 0..k_max-1
     live = ~arr.absorbing
     for h in range(1, horizon + 1):
-        macro = arr.r_exp[:, :, None] + gamma * arr.continuation(committed)  # Qm_h (S, A, K)
+        # E[r + gamma * (1 - done) * C_{h-1}[s', a, m - 1]] without the intrinsic reward.
+        step = arr.r_exp[:, :, None] + gamma * arr.continuation(committed)  # (S, A, K)
+        macro = step + first  # Qm_h (S, A, K)
         macro[arr.absorbing] = 0.0
         flat = macro.reshape(n_s, n_a * k_max)
         best = flat.max(axis=1)
@@ -177,30 +232,46 @@ def _optimise(arr: _Arrays, k_max: int, cost: float, gamma: float, horizon: int)
         policy[h, live, 1] = choice[live] % k_max + 1
         committed = np.empty_like(committed)
         committed[:, :, 0] = best[:, None]
-        committed[:, :, 1:] = macro[:, :, : k_max - 1] + cost
+        committed[:, :, 1:] = step[:, :, : k_max - 1] + later
         committed[arr.absorbing] = 0.0
     return values, policy
 
 
 def optimal_values(
-    mdp: TabularMDP, *, k_max: int = 7, cost: float = 0.0, gamma: float = 1.0, horizon: int = 100
+    mdp: TabularMDP,
+    *,
+    k_max: int = 7,
+    cost: float = 0.0,
+    gamma: float = 1.0,
+    horizon: int = 100,
+    cost_mode: str = "skip_reward",
 ) -> tuple[np.ndarray, np.ndarray]:
     """The optimal value and greedy macro policy at every number of steps left.
 
+    Args:
+        mdp, k_max, cost, gamma, horizon, cost_mode: as in ``solve``.
+
     Returns:
         values: (horizon + 1, S) float64, ``values[h, s]`` is the optimal expected
-            discounted total return at an observed state ``s`` with ``h`` environment steps
-            left (``values[0] = 0``; absorbing states are 0).
+            discounted total return (extrinsic plus intrinsic rewards under ``cost_mode``,
+            units of the extrinsic reward) at an observed state ``s`` with ``h``
+            environment steps left, a decision being due (``values[0] = 0``; absorbing
+            states are 0).
         policy: (horizon + 1, S, 2) int64, ``policy[h, s] = [a, k]``, the optimal macro at
             ``s`` with ``h`` steps left (ties: first in a-major, k-ascending order, see the
             module docstring); ``[-1, -1]`` at ``h = 0`` and at absorbing states.
     """
-    _check(k_max, cost, gamma, horizon)
-    return _optimise(_Arrays(mdp), int(k_max), float(cost), float(gamma), int(horizon))
+    _check(k_max, cost, gamma, horizon, cost_mode)
+    return _optimise(_Arrays(mdp), int(k_max), float(cost), float(gamma), int(horizon), cost_mode)
 
 
 def evaluate_policy(
-    mdp: TabularMDP, policy: np.ndarray, *, cost: float = 0.0, gamma: float = 1.0
+    mdp: TabularMDP,
+    policy: np.ndarray,
+    *,
+    cost: float = 0.0,
+    gamma: float = 1.0,
+    cost_mode: str = "skip_reward",
 ) -> dict[str, float]:
     """Exact expectations of one episode of a time-dependent macro policy.
 
@@ -208,13 +279,17 @@ def evaluate_policy(
         policy: (H+1, S, 2) int, ``[a, k]`` at each number of steps left ``h`` (as returned
             by ``optimal_values``; the horizon is ``H``; entries at ``h = 0`` and at
             absorbing states are ignored). The largest ``k`` used sets the table size.
-        cost, gamma: as in ``solve``.
+        cost, gamma, cost_mode: as in ``solve``; they set the intrinsic rewards of the
+            ``total_return`` (the other channels do not depend on them).
 
     Returns:
-        ``extrinsic_return`` and ``total_return`` (expected discounted sums),
+        ``extrinsic_return`` and ``total_return`` (expected discounted sums from the start
+        distribution; the total return adds the intrinsic rewards of ``cost_mode``),
         ``steps``, ``decisions`` and ``success`` (probability of a ``GOAL`` outcome):
         undiscounted expectations from the start distribution.
     """
+    _check_cost_mode(cost_mode)
+    first, later = _intrinsic(float(cost), cost_mode)
     arr = _Arrays(mdp)
     policy = np.asarray(policy, dtype=np.int64)
     horizon = policy.shape[0] - 1
@@ -224,8 +299,8 @@ def evaluate_policy(
     disc = np.array([gamma, gamma, 1.0, 1.0, 1.0])
     ones = np.ones((n_s, n_a))
     # Per-step weight of each channel at a decision step and at a committed step.
-    w_dec = np.stack([arr.r_exp, arr.r_exp, ones, ones, arr.goal_prob], axis=-1)
-    w_com = np.stack([arr.r_exp, arr.r_exp + cost, ones, 0 * ones, arr.goal_prob], axis=-1)
+    w_dec = np.stack([arr.r_exp, arr.r_exp + first, ones, ones, arr.goal_prob], axis=-1)
+    w_com = np.stack([arr.r_exp, arr.r_exp + later, ones, 0 * ones, arr.goal_prob], axis=-1)
     table = np.zeros((n_s, n_a, k_max, n_q))  # E_{h-1}[s, a, m, channel]
     states = np.arange(n_s)
     at_decision = np.zeros((n_s, n_q))
@@ -267,6 +342,45 @@ def shortest_path(mdp: TabularMDP, *, horizon: int = 100) -> int | None:
         frontier = reached & ~visited
         visited |= reached
     return None
+
+
+def goal_step_counts(mdp: TabularMDP, *, horizon: int = 100) -> np.ndarray:
+    """For each episode length, whether some path of primitive actions ends in the goal then.
+
+    Breadth-first search over (state, t) on the positive-probability support of one-step
+    transitions: the agent starts in a start state of positive probability and takes any
+    action at each step; every step counts, including one that bumps into a wall or the
+    edge and leaves the agent in place. A path stops at its first terminal outcome, so only
+    non-terminal (``CONTINUE``) outcomes carry it on; absorbing states do not act.
+
+    Args:
+        mdp: the compiled env.
+        horizon: the largest number of environment steps considered (``max_steps``).
+
+    Returns:
+        (horizon + 1,) bool array: entry ``t`` is True iff some positive-probability path
+        of exactly ``t`` environment steps ends with a ``GOAL`` outcome on its ``t``-th
+        step (entry 0 is always False). Its first True entry is ``shortest_path``.
+    """
+    if int(horizon) != horizon or horizon < 0:
+        raise ValueError(f"horizon must be an integer >= 0, got {horizon!r}")
+    horizon = int(horizon)
+    arr = _Arrays(mdp)
+    support = arr.prob > 0  # (S, A, M)
+    goal_from = (support & (np.asarray(mdp.terminal) == GOAL)).any(axis=(1, 2))  # (S,)
+    go_on = arr.cont_prob > 0  # (S, A, M)
+    out = np.zeros(horizon + 1, dtype=bool)
+    at = np.zeros(arr.n_states, dtype=bool)  # positions after t steps, not yet terminated
+    at[arr.start_states[arr.start_prob > 0]] = True
+    at &= ~arr.absorbing
+    for t in range(1, horizon + 1):
+        if not at.any():
+            break
+        out[t] = goal_from[at].any()
+        reached = np.zeros(arr.n_states, dtype=bool)
+        reached[arr.next_state[at][go_on[at]]] = True
+        at = reached & ~arr.absorbing
+    return out
 
 
 def _fewest_decision_layers(mdp: TabularMDP, k_max: int, horizon: int):
@@ -372,35 +486,46 @@ def fewest_decisions(
 
 
 def solve(
-    mdp: TabularMDP, *, k_max: int = 7, cost: float = 0.0, gamma: float = 1.0, horizon: int = 100
+    mdp: TabularMDP,
+    *,
+    k_max: int = 7,
+    cost: float = 0.0,
+    gamma: float = 1.0,
+    horizon: int = 100,
+    cost_mode: str = "skip_reward",
 ) -> Solution:
     """Solve ``mdp`` exactly for an agent choosing macros ``(a, k)``, ``k <= k_max``.
 
     Args:
         mdp: the compiled env.
         k_max: the largest repetition count (1: a primitive-action agent such as ``q``).
-        cost: c, the intrinsic reward of each executed step after the first of a macro.
+        cost: c >= 0, the magnitude of the sensing cost, in units of the extrinsic reward.
         gamma: the discount per environment step.
         horizon: the time limit in environment steps (the agents' ``max_steps``).
+        cost_mode: how c enters the total return (module docstring): ``"skip_reward"``,
+            ``+c`` on each executed step after the first of a macro (thesis eq. 3.1), or
+            ``"observation_cost"``, ``-c`` on the first (observed) step of each macro,
+            once per decision. ``ValueError`` for anything else.
 
     Returns:
         A ``Solution``; see its attributes for the definitions.
     """
-    _check(k_max, cost, gamma, horizon)
+    _check(k_max, cost, gamma, horizon, cost_mode)
     k_max, cost, gamma, horizon = int(k_max), float(cost), float(gamma), int(horizon)
     arr = _Arrays(mdp)
-    values, policy = _optimise(arr, k_max, cost, gamma, horizon)
+    values, policy = _optimise(arr, k_max, cost, gamma, horizon, cost_mode)
     start = arr.start_states
     optimal_total = float(arr.start_prob @ values[horizon, start])
     # Cost ignored: the primitive-action optimum (macros add nothing without a cost).
     ext_values, _ = _optimise(arr, 1, 0.0, gamma, horizon)
     optimal_ext = float(arr.start_prob @ ext_values[horizon, start])
-    stats = evaluate_policy(mdp, policy, cost=cost, gamma=gamma)
+    stats = evaluate_policy(mdp, policy, cost=cost, gamma=gamma, cost_mode=cost_mode)
     count, plan = fewest_decisions(mdp, k_max=k_max, horizon=horizon)
     return Solution(
         env=mdp.name,
         k_max=k_max,
         cost=cost,
+        cost_mode=cost_mode,
         gamma=gamma,
         horizon=horizon,
         optimal_total_return=optimal_total,

@@ -4,14 +4,25 @@ import itertools
 import json
 import math
 from collections import deque
+from functools import cache
 
 import gymnasium
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from sensecost.cli import app
 from sensecost.envs import TabularMDP, load_env, load_inline
 from sensecost.envs.actions import ACTION_DELTAS, CONTINUE, GOAL, N_ACTIONS
-from sensecost.solve import evaluate_policy, fewest_decisions, optimal_values, solve
+from sensecost.envs.maps import NAMED_MAPS
+from sensecost.solve import (
+    COST_MODES,
+    evaluate_policy,
+    fewest_decisions,
+    goal_step_counts,
+    optimal_values,
+    solve,
+)
 
 DETERMINISTIC = ["cliff1", "cliff2", "zigzag1", "zigzag2"]
 SHORTEST = {"cliff1": 15, "cliff2": 17, "zigzag1": 20, "zigzag2": 22}
@@ -159,11 +170,13 @@ def test_cost_rewards_unobserved_steps_on_cliff1():
     assert loose.policy_success == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("cost_mode", COST_MODES)
 @pytest.mark.parametrize("name", ["cliff1", "zigzag2-stochastic", "FrozenLake-v1"])
-def test_policy_evaluation_agrees_with_the_optimisation(name):
+def test_policy_evaluation_agrees_with_the_optimisation(name, cost_mode):
     mdp = load_env(name)
-    values, policy = optimal_values(mdp, k_max=7, cost=0.01, gamma=0.97, horizon=60)
-    stats = evaluate_policy(mdp, policy, cost=0.01, gamma=0.97)
+    kw = {"cost": 0.01, "gamma": 0.97, "cost_mode": cost_mode}
+    values, policy = optimal_values(mdp, k_max=7, horizon=60, **kw)
+    stats = evaluate_policy(mdp, policy, **kw)
     start = mdp.start_prob @ values[60, mdp.start_states]
     assert stats["total_return"] == pytest.approx(start, abs=1e-10)
     assert 0.0 <= stats["success"] <= 1.0
@@ -229,8 +242,14 @@ def _grid_step(rows, pos, a):
     return (nr, nc), (1.0 if cell == "G" else -1.0 if cell == "P" else 0.0), cell in "GP"
 
 
-def _brute_force(rows, k_max, cost, gamma, horizon):
+def _intrinsic(cost, cost_mode):
+    """(first step, later steps) intrinsic rewards of a macro, from the task statement."""
+    return {"skip_reward": (0.0, cost), "observation_cost": (-cost, 0.0)}[cost_mode]
+
+
+def _brute_force(rows, k_max, cost, gamma, horizon, cost_mode="skip_reward"):
     """The best total return of any sequence of macros, by listing every sequence."""
+    first, later = _intrinsic(cost, cost_mode)
     start = next((r, row.index("S")) for r, row in enumerate(rows) if "S" in row)
     macros = [(a, k) for a in range(N_ACTIONS) for k in range(1, k_max + 1)]
     best = -math.inf
@@ -242,7 +261,7 @@ def _brute_force(rows, k_max, cost, gamma, horizon):
                 if t == horizon or done:
                     break
                 pos, r, done = _grid_step(rows, pos, a)
-                total += gamma**t * (r + (cost if j > 0 else 0.0))
+                total += gamma**t * (r + (later if j > 0 else first))
                 t += 1
             if t == horizon or done:
                 break
@@ -250,6 +269,7 @@ def _brute_force(rows, k_max, cost, gamma, horizon):
     return best
 
 
+@pytest.mark.parametrize("cost_mode", COST_MODES)
 @pytest.mark.parametrize(
     ("rows", "k_max", "cost", "gamma", "horizon"),
     [
@@ -262,9 +282,17 @@ def _brute_force(rows, k_max, cost, gamma, horizon):
         (["S#G", "..."], 3, 0.05, 1.0, 3),  # the goal is out of reach: bumps only
     ],
 )
-def test_optimum_matches_brute_force(rows, k_max, cost, gamma, horizon):
-    expected = _brute_force(rows, k_max, cost, gamma, horizon)
-    sol = solve(load_inline(rows), k_max=k_max, cost=cost, gamma=gamma, horizon=horizon)
+def test_optimum_matches_brute_force(rows, k_max, cost, gamma, horizon, cost_mode):
+    expected = _brute_force(rows, k_max, cost, gamma, horizon, cost_mode)
+    sol = solve(
+        load_inline(rows),
+        k_max=k_max,
+        cost=cost,
+        gamma=gamma,
+        horizon=horizon,
+        cost_mode=cost_mode,
+    )
+    assert sol.cost_mode == cost_mode
     assert sol.optimal_total_return == pytest.approx(expected, abs=1e-12)
     no_cost = _brute_force(rows, k_max, 0.0, gamma, horizon)
     assert sol.optimal_extrinsic_return == pytest.approx(no_cost, abs=1e-12)
@@ -383,3 +411,296 @@ def test_fewest_decisions_function_matches_solve():
     count, plan = fewest_decisions(mdp, k_max=7)
     assert count == 7
     assert plan == solve(mdp, k_max=7).fewest_decisions_plan
+
+
+# --- both cost modes: an independent expectimax, stochastic maps included ----------------
+
+
+def _grid_outcomes(rows, slip, pos, a):
+    """The outcomes of choosing action ``a`` at ``pos``: [(prob, pos', reward, done)].
+
+    On a ``~`` cell the executed action is the chosen one with probability 1 - slip and
+    uniform over the 4 actions with probability slip (DESIGN section 3).
+    """
+    if rows[pos[0]][pos[1]] != "~":
+        return [(1.0, *_grid_step(rows, pos, a))]
+    return [
+        ((1.0 - slip) * (b == a) + slip / N_ACTIONS, *_grid_step(rows, pos, b))
+        for b in range(N_ACTIONS)
+    ]
+
+
+def _expectimax(rows, slip, k_max, cost, gamma, horizon, cost_mode):
+    """The optimal expected total return by plain recursion over (position, steps left,
+    committed repetitions), with the rewards of the task statement."""
+    first, later = _intrinsic(cost, cost_mode)
+
+    @cache
+    def value(pos, left):  # a decision is due at pos with `left` steps left
+        if left == 0:
+            return 0.0
+        return max(
+            run(pos, a, k, left, True) for a in range(N_ACTIONS) for k in range(1, k_max + 1)
+        )
+
+    @cache
+    def run(pos, a, todo, left, observed):  # `todo` >= 1 repetitions of a still to execute
+        if left == 0:
+            return 0.0
+        total = 0.0
+        for p, nxt, r, done in _grid_outcomes(rows, slip, pos, a):
+            after = 0.0
+            if not done:
+                after = (
+                    value(nxt, left - 1) if todo == 1 else run(nxt, a, todo - 1, left - 1, False)
+                )
+            total += p * (r + (first if observed else later) + gamma * after)
+        return total
+
+    start = next((r, row.index("S")) for r, row in enumerate(rows) if "S" in row)
+    return value(start, horizon)
+
+
+@pytest.mark.parametrize("cost_mode", COST_MODES)
+@pytest.mark.parametrize(
+    ("rows", "slip", "k_max", "cost", "gamma", "horizon"),
+    [
+        (SLIPPY, 0.5, 2, 0.01, 1.0, 3),
+        (SLIPPY, 0.5, 3, 0.2, 0.9, 8),
+        (["S~.", "~P~", "..G"], 0.3, 3, 0.05, 1.0, 9),
+        (["S~.", "~P~", "..G"], 0.3, 2, 0.3, 0.95, 10),
+        (["S~~G", "~P~.", "...."], 0.5, 4, 0.1, 0.97, 12),
+        (["S~~G", "~P~.", "...."], 1.0, 4, 0.1, 0.97, 12),  # too slippery: stay out
+        (["S...", ".PP.", "...G"], 0.1, 3, 0.02, 0.99, 12),  # deterministic
+        (["S.#.", ".P#.", "...G"], 0.1, 5, 0.4, 1.0, 7),  # deterministic, costly
+    ],
+)
+def test_optimum_matches_expectimax(rows, slip, k_max, cost, gamma, horizon, cost_mode):
+    mdp = load_inline(rows, slip=slip)
+    kw = {"k_max": k_max, "cost": cost, "gamma": gamma, "horizon": horizon}
+    expected = _expectimax(rows, slip, **kw, cost_mode=cost_mode)
+    sol = solve(mdp, **kw, cost_mode=cost_mode)
+    assert sol.optimal_total_return == pytest.approx(expected, abs=1e-12)
+    # The policy found by the DP earns that optimum.
+    _, policy = optimal_values(mdp, **kw, cost_mode=cost_mode)
+    stats = evaluate_policy(mdp, policy, cost=cost, gamma=gamma, cost_mode=cost_mode)
+    assert stats["total_return"] == pytest.approx(expected, abs=1e-12)
+    no_cost = _expectimax(rows, slip, 1, 0.0, gamma, horizon, cost_mode)
+    assert sol.optimal_extrinsic_return == pytest.approx(no_cost, abs=1e-12)
+
+
+@pytest.mark.parametrize(("name", "k_max"), [("cliff1-stochastic", 7), ("zigzag1-stochastic", 3)])
+@pytest.mark.parametrize("cost_mode", COST_MODES)
+def test_named_stochastic_map_matches_expectimax(name, k_max, cost_mode):
+    grid = NAMED_MAPS[name]
+    kw = {"k_max": k_max, "cost": 0.01, "gamma": 0.95, "horizon": 24}
+    expected = _expectimax(grid.rows, grid.slip, **kw, cost_mode=cost_mode)
+    sol = solve(load_env(name), **kw, cost_mode=cost_mode)
+    assert sol.optimal_total_return == pytest.approx(expected, abs=1e-12)
+
+
+def test_the_modes_differ_by_c_per_step():
+    # Undiscounted, for any policy: skip_reward = ext + c (steps - decisions) and
+    # observation_cost = ext - c decisions, so they differ by c per executed step.
+    c = 0.03
+    mdp = load_env("zigzag2-stochastic")
+    for mode in COST_MODES:
+        _, policy = optimal_values(mdp, k_max=5, cost=c, gamma=1.0, horizon=50, cost_mode=mode)
+        skip = evaluate_policy(mdp, policy, cost=c, cost_mode="skip_reward")
+        obs = evaluate_policy(mdp, policy, cost=c, cost_mode="observation_cost")
+        for key in ("extrinsic_return", "steps", "decisions", "success"):
+            assert skip[key] == obs[key]
+        ext, steps, dec = skip["extrinsic_return"], skip["steps"], skip["decisions"]
+        assert skip["total_return"] == pytest.approx(ext + c * (steps - dec), abs=1e-12)
+        assert obs["total_return"] == pytest.approx(ext - c * dec, abs=1e-12)
+
+
+def test_observation_cost_on_cliff1_takes_the_fewest_decisions():
+    c = 0.01
+    mdp = load_env("cliff1")
+    obs = solve(mdp, k_max=7, cost=c, gamma=1.0, horizon=100, cost_mode="observation_cost")
+    # Pay c for each of the 4 decisions of a 15-step plan (UP 3, RIGHT 7, RIGHT 2, DOWN 3).
+    assert obs.cost_mode == "observation_cost"
+    assert obs.optimal_total_return == pytest.approx(1.0 - 4 * c, abs=1e-12)
+    assert obs.policy_extrinsic_return == pytest.approx(1.0, abs=1e-12)
+    assert obs.policy_decisions == pytest.approx(4) == obs.fewest_decisions
+    assert obs.policy_steps == pytest.approx(15)
+    assert obs.policy_success == pytest.approx(1.0)
+    # skip_reward pays for stalling: all 100 steps in 15 decisions (the existing reading).
+    skip = solve(mdp, k_max=7, cost=c, gamma=1.0, horizon=100)
+    assert skip.cost_mode == "skip_reward"
+    assert skip.optimal_total_return == pytest.approx(1.0 + c * (100 - 15), abs=1e-12)
+    assert skip.policy_steps == pytest.approx(100)
+    # Discounted: the 15-step plans with 4 decisions decide at t = 0, 3, 3 + x and 12
+    # (RIGHT x then 9 - x, x <= 7); x = 7 discounts the costs most.
+    g = 0.99
+    disc = solve(mdp, k_max=7, cost=c, gamma=g, horizon=100, cost_mode="observation_cost")
+    expected = g**14 - c * (1 + g**3 + g**10 + g**12)
+    assert disc.optimal_total_return == pytest.approx(expected, abs=1e-12)
+    assert disc.policy_extrinsic_return == pytest.approx(g**14, rel=1e-12)
+    assert disc.policy_decisions == pytest.approx(4)
+    assert disc.policy_steps == pytest.approx(15)
+
+
+@pytest.mark.parametrize(("name", "fewest"), list(FEWEST_K7.items()))
+def test_observation_cost_optimum_is_one_minus_c_per_fewest_decision(name, fewest):
+    # Undiscounted and deterministic: reach the goal (+1) in the fewest decisions; every
+    # map has a fewest-decision plan within the shortest path's steps.
+    c = 0.01
+    sol = solve(load_env(name), k_max=7, cost=c, gamma=1.0, cost_mode="observation_cost")
+    assert sol.optimal_total_return == pytest.approx(1.0 - fewest * c, abs=1e-12)
+    assert sol.policy_decisions == pytest.approx(fewest)
+    assert sol.policy_steps == pytest.approx(SHORTEST[name])
+    assert sol.policy_success == pytest.approx(1.0)
+
+
+def test_observation_cost_cannot_stop_observing():
+    # Every decision pays c and a decision is due whenever steps are left: without a
+    # reachable goal the best is to fill the horizon with the fewest macros, ceil(h / 7).
+    c = 0.01
+    unreachable = solve(load_inline(["S#G", ".#."]), k_max=7, cost=c, cost_mode="observation_cost")
+    assert unreachable.optimal_total_return == pytest.approx(-c * 15, abs=1e-12)
+    assert unreachable.policy_decisions == pytest.approx(15)
+    short = solve(load_env("cliff1"), k_max=7, cost=c, horizon=14, cost_mode="observation_cost")
+    assert short.optimal_total_return == pytest.approx(-2 * c, abs=1e-12)
+    assert short.policy_success == 0.0
+
+
+@pytest.mark.parametrize("mode", ["", "skip", "Observation_Cost", "observation-cost"])
+def test_bad_cost_mode_is_rejected(mode):
+    mdp = load_env("cliff1")
+    for call in (
+        lambda: solve(mdp, cost_mode=mode),
+        lambda: optimal_values(mdp, cost_mode=mode),
+        lambda: evaluate_policy(mdp, optimal_values(mdp, horizon=3)[1], cost_mode=mode),
+    ):
+        with pytest.raises(ValueError, match="skip_reward.*observation_cost"):
+            call()
+
+
+def test_to_dict_has_the_cost_mode():
+    sol = solve(load_env("cliff1"), k_max=7, cost=0.01, cost_mode="observation_cost")
+    data = json.loads(json.dumps(sol.to_dict()))
+    assert data["cost_mode"] == "observation_cost"
+    assert data["optimal_total_return"] == pytest.approx(0.96)
+
+
+# --- exact episode lengths that can reach the goal ---------------------------------------
+
+
+def _goal_steps_by_enumeration(rows, horizon):
+    """Deterministic grid: list every action sequence of each length up to ``horizon``."""
+    start = next((r, row.index("S")) for r, row in enumerate(rows) if "S" in row)
+    out = [False] * (horizon + 1)
+    for t in range(1, horizon + 1):
+        for plan in itertools.product(range(N_ACTIONS), repeat=t):
+            pos, hit = start, False
+            for j, a in enumerate(plan, start=1):
+                pos, r, done = _grid_step(rows, pos, a)
+                if done:  # the episode ends here: a goal counts only on the last step
+                    hit = j == t and r > 0
+                    break
+            if hit:
+                out[t] = True
+                break
+    return out
+
+
+def _goal_steps_by_sets(rows, slip, horizon):
+    """Any grid: the set of positions after each number of steps, with the slip model."""
+    start = next((r, row.index("S")) for r, row in enumerate(rows) if "S" in row)
+    out = [False] * (horizon + 1)
+    at = {start}
+    for t in range(1, horizon + 1):
+        nxt = set()
+        for pos in at:
+            for a in range(N_ACTIONS):
+                for p, pos2, r, done in _grid_outcomes(rows, slip, pos, a):
+                    if p <= 0:
+                        continue
+                    if done:
+                        out[t] |= r > 0
+                    else:
+                        nxt.add(pos2)
+        at = nxt
+    return out
+
+
+def test_goal_step_counts_shape_and_parity():
+    # S at (1, 1) and G at (1, 3) with no cell on the 2-step route next to an edge: no bump
+    # on a shortest route, so 3 steps are impossible (grid parity); 4 is a detour through
+    # row 0 and 5 that detour with a bump against the top edge.
+    rows = [".....", ".S.G.", "....."]
+    counts = goal_step_counts(load_inline(rows), horizon=8)
+    assert counts.shape == (9,)
+    assert counts.dtype == bool
+    assert counts.tolist() == [False, False, True, False, True, True, True, True, True]
+    assert counts.tolist() == _goal_steps_by_enumeration(rows, 8)
+    assert not goal_step_counts(load_inline(rows), horizon=0).any()
+    assert goal_step_counts(load_inline(rows), horizon=0).shape == (1,)
+
+
+@pytest.mark.parametrize(
+    "rows", [["S.G"], ["S#G", "..."], ["SPG", "..."], ["S#G", ".#."], ["S..", ".#.", "..G"]]
+)
+def test_goal_step_counts_match_enumeration(rows):
+    assert goal_step_counts(load_inline(rows), horizon=7).tolist() == _goal_steps_by_enumeration(
+        rows, 7
+    )
+
+
+@pytest.mark.parametrize("name", DETERMINISTIC)
+@pytest.mark.parametrize("variant", ["", "-stochastic"])
+def test_goal_step_counts_of_named_maps(name, variant):
+    counts = goal_step_counts(load_env(name + variant), horizon=100)
+    grid = NAMED_MAPS[name + variant]
+    assert counts.tolist() == _goal_steps_by_sets(grid.rows, grid.slip, 100)
+    shortest = SHORTEST[name]
+    assert int(np.argmax(counts)) == shortest
+    assert not counts[:shortest].any()
+    # Every start is in a corner (and not on a ~ cell): bumping into the edge there pads a
+    # shortest path by any number of steps, so every length from the shortest on works.
+    assert counts[shortest:].all()
+    assert counts[shortest + 1]
+    # The thesis' "21 steps" for the Q baseline on zigzag2 (Fig. 4.5a) is not possible on
+    # our reconstruction of zigzag2, whose shortest path is 22.
+    assert counts[21] == (name != "zigzag2")
+
+
+def test_thesis_zigzag2_claim_fits_zigzag1():
+    # Fig. 4.5: "the baseline requires 21 steps to reach the goal, ours only needs 5" (the
+    # fewest decisions). Of the deterministic maps only zigzag1 allows both.
+    fits = [
+        name
+        for name in DETERMINISTIC
+        if goal_step_counts(load_env(name))[21] and fewest_decisions(load_env(name))[0] == 5
+    ]
+    assert fits == ["zigzag1"]
+
+
+# --- the solve command -------------------------------------------------------------------
+
+
+def test_cli_solve_with_observation_cost():
+    runner = CliRunner()
+    result = runner.invoke(app, ["solve", "cliff1", "--cost-mode", "observation_cost", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["cost_mode"] == "observation_cost"
+    assert data["optimal_total_return"] == pytest.approx(0.96, abs=1e-12)
+    assert data["policy_decisions"] == pytest.approx(4)
+    default = json.loads(runner.invoke(app, ["solve", "cliff1", "--json"]).stdout)
+    assert default["cost_mode"] == "skip_reward"
+    assert default["optimal_total_return"] == pytest.approx(1.85, abs=1e-12)
+    table = runner.invoke(app, ["solve", "cliff1", "--cost-mode", "observation_cost"])
+    assert table.exit_code == 0
+    assert "observation_cost" in table.stdout
+
+
+def test_cli_solve_rejects_a_bad_cost_mode():
+    result = CliRunner().invoke(app, ["solve", "cliff1", "--cost-mode", "observe", "--json"])
+    assert result.exit_code == 2
+    assert isinstance(result.exception, SystemExit)
+    assert "Traceback" not in result.output
+    assert "skip_reward" in result.output and "observation_cost" in result.output
+    assert "{" not in result.stdout  # no JSON was printed
