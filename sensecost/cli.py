@@ -83,19 +83,37 @@ def solve(
     env: Annotated[str, typer.Argument(help="A named map or Gymnasium id.")],
     k_max: Annotated[int, typer.Option(min=1, help="Largest repetition count k.")] = 7,
     cost: Annotated[
-        float, typer.Option(min=0.0, help="Intrinsic reward c per unobserved step.")
+        float,
+        typer.Option(
+            min=0.0,
+            help="Sensing cost c >= 0: the reward of each unobserved step (skip_reward) or "
+            "the charge of each decision (observation_cost).",
+        ),
     ] = 0.01,
     gamma: Annotated[float, typer.Option(min=0.0, max=1.0, help="Discount factor.")] = 1.0,
     horizon: Annotated[int, typer.Option(min=1, help="Time limit in env steps.")] = 100,
+    cost_mode: Annotated[
+        str,
+        typer.Option(
+            "--cost-mode",
+            help="skip_reward (+c per unobserved step, thesis eq. 3.1) or observation_cost "
+            "(-c per decision).",
+        ),
+    ] = "skip_reward",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Exact optimum by finite-horizon dynamic programming over macro-actions (a, k).
 
     JSON keys are those of ``sensecost.solve.Solution.to_dict``.
     """
+    from sensecost.solve import COST_MODES
     from sensecost.solve import solve as solve_mdp
 
-    solution = solve_mdp(_load(env), k_max=k_max, cost=cost, gamma=gamma, horizon=horizon)
+    if cost_mode not in COST_MODES:
+        raise fail(f"--cost-mode must be one of {', '.join(COST_MODES)}, got {cost_mode!r}")
+    solution = solve_mdp(
+        _load(env), k_max=k_max, cost=cost, gamma=gamma, horizon=horizon, cost_mode=cost_mode
+    )
     figures = solution.to_dict()
     if as_json:
         print(json.dumps(figures))
@@ -103,7 +121,8 @@ def solve(
     from sensecost.envs.actions import ACTION_NAMES
 
     mdp = _load(env)
-    table = Table("figure", "value", title=f"{env}: k_max {k_max}, c {cost}, gamma {gamma}")
+    title = f"{env}: k_max {k_max}, c {cost} ({cost_mode}), gamma {gamma}, horizon {horizon}"
+    table = Table("figure", "value", title=title)
     for key, value in figures.items():
         if key == "fewest_decisions_plan" and value is not None:
             width = mdp.shape[1] if mdp.shape else None
