@@ -1,8 +1,16 @@
-"""Seeds (DESIGN section 5): every run's randomness derives from a SeedSequence.
+"""Seeds: every run's randomness derives from one SeedSequence.
 
-A run's SeedSequence comes from the spec's root seed and the run's identity (env name,
-agent name, seed index), never from ``root + i``. It spawns two independent PCG64
-streams: one for training, one for greedy evaluation.
+A run's SeedSequence comes from the spec's root seed, the identity of its environment
+(what the env is, never its label) and its seed index, never from ``root + i`` and never
+from an agent's label. Two consequences, both deliberate:
+
+- renaming an env or an agent changes no number;
+- every agent on the same env and seed index starts from the same streams (common random
+  numbers), so paired comparisons between agents see the same start draws; their streams
+  part as soon as their choices differ (different draws are consumed).
+
+The sequence spawns two independent SFC64 streams: one for training, one for greedy
+evaluation, so evaluating never changes what is learned.
 """
 
 from __future__ import annotations
@@ -18,17 +26,18 @@ def _words(text: str) -> list[int]:
     return [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
 
 
-def run_seed_sequence(root_seed: int, env: str, agent: str, index: int) -> np.random.SeedSequence:
-    """The SeedSequence of the run (env, agent, seed index) under ``root_seed``."""
+def run_seed_sequence(root_seed: int, env_identity: str, index: int) -> np.random.SeedSequence:
+    """The SeedSequence of seed ``index`` on the env whose identity is ``env_identity``
+    (``EnvSpec.identity()``, a canonical string of what the env is)."""
     return np.random.SeedSequence(
-        entropy=int(root_seed), spawn_key=(*_words(env), *_words(agent), int(index))
+        entropy=int(root_seed), spawn_key=(*_words(env_identity), int(index))
     )
 
 
 def run_generators(seed) -> tuple[np.random.Generator, np.random.Generator]:
-    """(train, eval) Generators from a SeedSequence or an int."""
+    """(train, eval) SFC64 Generators from a SeedSequence or an int."""
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     train_seq, eval_seq = seq.spawn(2)
-    return np.random.Generator(np.random.PCG64(train_seq)), np.random.Generator(
-        np.random.PCG64(eval_seq)
+    return np.random.Generator(np.random.SFC64(train_seq)), np.random.Generator(
+        np.random.SFC64(eval_seq)
     )

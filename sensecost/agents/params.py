@@ -1,8 +1,9 @@
 """Agent settings as the kernels see them: one flat, typed record per run.
 
-The spec models (``sensecost.runner.spec``) are where fields are documented for users;
-this module turns a validated agent into ``KernelParams`` and the per-episode epsilon
-schedule, and is the one place the integer codes below are defined.
+Users never build these by hand: the spec model ``sensecost.runner.spec.AgentSpec``
+declares every field, its default and its documentation once, and its
+``kernel_params(max_steps)`` produces the record below. This module is the one place
+the integer codes are defined, and it says which tables each kind learns.
 """
 
 from __future__ import annotations
@@ -12,9 +13,17 @@ from typing import NamedTuple
 import numpy as np
 
 # Agent kinds understood by the kernels. ``temporl`` is SKIP with c = 0 and
-# ``skip_updates: all`` (see make_params); AMRL has its own kernel (agents/amrl.py).
+# ``skip_updates: all`` (see AgentSpec); AMRL has its own episode loop in kernels.py.
 Q, SKIP, FIXED, AMRL = 0, 1, 2, 3
 KIND_CODES = {"q": Q, "skip": SKIP, "fixed": FIXED, "temporl": SKIP, "amrl": AMRL}
+
+# How the sensing cost c enters the reward (thesis eq. 3.1 against chapter 1).
+SKIP_REWARD, OBSERVATION_COST = 0, 1
+COST_MODE_CODES = {"skip_reward": SKIP_REWARD, "observation_cost": OBSERVATION_COST}
+
+# What the skip table's target bootstraps from at the state where a macro-step ends.
+BOOT_Q, BOOT_J_GREEDY, BOOT_J_MAX = 0, 1, 2
+SKIP_BOOTSTRAP_CODES = {"q": BOOT_Q, "j_greedy": BOOT_J_GREEDY, "j_max": BOOT_J_MAX}
 
 # Epsilon schedules.
 LINEAR, LOG, CONST = 0, 1, 2
@@ -27,85 +36,76 @@ class KernelParams(NamedTuple):
     """Everything the kernels need to know about an agent (a numba-friendly record).
 
     Attributes:
-        kind: Q, SKIP or FIXED.
-        k_max: K, the number of skip choices (columns of J); 1 for Q and FIXED.
-        fixed_k: the repetition count of FIXED (1 for Q; unused by SKIP).
-        cost: c, the intrinsic reward of each step that is not observed.
+        kind: Q, SKIP, FIXED or AMRL.
+        k_max: K, the number of skip choices (columns of the skip table); 1 unless SKIP.
+        fixed_k: the repetition count of FIXED (1 otherwise).
+        cost: c >= 0, the magnitude of the sensing cost.
+        cost_mode: SKIP_REWARD (+c on every executed step that was not observed) or
+            OBSERVATION_COST (-c on every observed step, once per decision).
+        cost_in_q: the behaviour table's one-step targets include the intrinsic reward
+            (the total reward of thesis eq. 3.2); else they are extrinsic only.
+        skip_bootstrap: BOOT_Q (``max_a Q(s')``), BOOT_J_GREEDY (``max_k J(s', a*, k)``
+            for the greedy action a* of Q, averaged over tied a* when ties are random) or
+            BOOT_J_MAX (``max_{a,k} J(s', a, k)``).
         alpha: learning rate.
-        gamma: discount factor.
+        gamma: discount factor per environment step.
         intermediate_updates: update Q with every executed one-step transition (True) or
             once per macro-step from what was observed (False).
         skip_updates_all: also update J for every sub-sequence of a macro-step.
         tie_random: break greedy ties uniformly at random (else: first maximum).
+        k_ties_largest: at greedy evaluation, ties between skip lengths go to the
+            largest k (no draw); else they follow ``tie_random``.
         max_steps: environment steps after which an episode is truncated.
-        obs_cost: AMRL's cost of measuring the next state (subtracted from its reward).
         legacy_terminal: re-implement two documented behaviours of TempoRL's public
-            tabular code (DESIGN section 4): a macro-step that ends the episode still
+            tabular code (docs/design.md): a macro-step that ends the episode still
             learns from its remaining repetitions (the terminal state looping on itself
             with the last reward), and no target is masked at terminal states.
+        obs_cost: AMRL's cost of measuring the next state (subtracted from its reward).
     """
 
     kind: int
     k_max: int
     fixed_k: int
     cost: float
+    cost_mode: int
+    cost_in_q: bool
+    skip_bootstrap: int
     alpha: float
     gamma: float
     intermediate_updates: bool
     skip_updates_all: bool
     tie_random: bool
+    k_ties_largest: bool
     max_steps: int
-    legacy_terminal: bool = False
-    obs_cost: float = 0.0
+    legacy_terminal: bool
+    obs_cost: float
 
 
-def make_params(
-    kind: str = "skip",
-    *,
-    k_max: int = 7,
-    k: int = 1,
-    cost: float = 0.01,
-    alpha: float = 0.1,
-    gamma: float = 1.0,
-    intermediate_updates: bool = True,
-    skip_updates: str = "chosen",
-    tie_break: str = "random",
-    max_steps: int = 100,
-    legacy_terminal_updates: bool = False,
-    obs_cost: float = 0.0,
-) -> KernelParams:
-    """Build KernelParams from user-level names (the thesis' defaults).
+def table_shapes(p: KernelParams, n_states: int, n_actions: int) -> dict[str, tuple]:
+    """The tables an agent learns, by name, with their shapes.
 
-    ``k_max`` is used by ``skip`` and ``temporl``; ``k`` (the constant repetition) by
-    ``fixed``; ``obs_cost`` by ``amrl``. ``temporl`` (Biedenkapp et al., ICML 2021) is the
-    skip agent with c = 0 and ``skip_updates: all``, whatever ``cost`` and
-    ``skip_updates`` say.
+    - ``q``: the behaviour table, (S, A); for AMRL (S, 2A), action a without measuring
+      at column 2a and with measuring at 2a + 1.
+    - ``skip`` (SKIP): the skip table J, (S * A, K), column k - 1 for repeating k times.
+    - ``counts`` (AMRL): its transition model, (S * A, S) measured transition counts.
+
+    The kernels take two tables, the behaviour table and an auxiliary one (the second
+    entry here, or a (S * A, 1) placeholder for kinds that learn none).
     """
-    if kind not in KIND_CODES:
-        raise ValueError(f"agent kind must be one of {sorted(KIND_CODES)}, got {kind!r}")
-    if skip_updates not in ("chosen", "all"):
-        raise ValueError(f"skip_updates must be 'chosen' or 'all', got {skip_updates!r}")
-    if tie_break not in ("random", "first"):
-        raise ValueError(f"tie_break must be 'random' or 'first', got {tie_break!r}")
-    code = KIND_CODES[kind]
-    if kind == "temporl":
-        cost, skip_updates = 0.0, "all"
-    if k_max < 1 or k < 1 or max_steps < 1:
-        raise ValueError("k_max, k and max_steps must be at least 1")
-    return KernelParams(
-        kind=code,
-        k_max=int(k_max) if code == SKIP else 1,
-        fixed_k=int(k) if code == FIXED else 1,
-        cost=float(cost),
-        alpha=float(alpha),
-        gamma=float(gamma),
-        intermediate_updates=bool(intermediate_updates),
-        skip_updates_all=skip_updates == "all",
-        tie_random=tie_break == "random",
-        max_steps=int(max_steps),
-        legacy_terminal=bool(legacy_terminal_updates),
-        obs_cost=float(obs_cost),
-    )
+    if p.kind == AMRL:
+        return {"q": (n_states, 2 * n_actions), "counts": (n_states * n_actions, n_states)}
+    if p.kind == SKIP:
+        return {"q": (n_states, n_actions), "skip": (n_states * n_actions, p.k_max)}
+    return {"q": (n_states, n_actions)}
+
+
+def scratch_sizes(p: KernelParams, n_states: int, n_actions: int) -> tuple[int, int]:
+    """(int64, float64) scratch lengths of one run: the macro-step buffers of the skip
+    family (states K + 1, rewards K), or AMRL's predicted next state per (S * A) row."""
+    if p.kind == AMRL:
+        return n_states * n_actions, 1
+    longest = max(p.k_max, p.fixed_k)
+    return longest + 1, longest
 
 
 def epsilon_schedule(

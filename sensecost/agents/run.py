@@ -1,7 +1,9 @@
 """Train one agent on one MDP with one seed, and evaluate it: the engine's entry point.
 
 ``train_agent`` allocates the output arrays, calls the numba kernels (or, with
-``impl="reference"``, their pure-Python twin) and returns a ``RunResult``.
+``impl="reference"``, their pure-Python twin) and returns a ``RunResult``. The same code
+serves every agent kind: what differs per kind (the tables it learns, its scratch space)
+comes from ``params.table_shapes`` and ``params.scratch_sizes``.
 """
 
 from __future__ import annotations
@@ -12,19 +14,20 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from sensecost.agents import kernels, reference
-from sensecost.agents.params import AMRL, KernelParams, epsilon_schedule
+from sensecost.agents.params import KernelParams, epsilon_schedule, scratch_sizes, table_shapes
 from sensecost.envs.mdp import TabularMDP
 from sensecost.seeding import run_generators
 
 #: Names and dtypes of the per-episode metrics, in kernel output order.
 METRICS = (
     ("ext_return", np.float64),  # sum of extrinsic rewards (undiscounted)
-    ("total_return", np.float64),  # extrinsic plus intrinsic c per unobserved step
+    ("total_return", np.float64),  # extrinsic plus intrinsic rewards (cost_mode), or AMRL's
     ("steps", np.int32),  # environment steps
-    ("decisions", np.int32),  # decisions = observations for q, skip and fixed
+    ("decisions", np.int32),  # decisions (macro choices; every step for AMRL)
     ("outcome", np.int8),  # 0 truncated, 1 goal, 2 fail (sensecost.envs.actions)
-    ("observations", np.int32),  # states measured; = decisions for q, skip and fixed
+    ("observations", np.int32),  # states measured; = decisions except for AMRL
 )
+METRIC_NAMES = tuple(name for name, _ in METRICS)
 
 
 @dataclass
@@ -45,9 +48,8 @@ class Episodes:
     def arrays(self) -> tuple[np.ndarray, ...]:
         return tuple(getattr(self, f.name) for f in fields(self))
 
-    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
-        """The five arrays the skip-family kernels fill (observations are their decisions)."""
-        return self.arrays()[:5]
+
+_PARTS = ("train", "eval", "final")
 
 
 @dataclass
@@ -62,9 +64,8 @@ class RunResult:
         records: (R, 5) int64 decisions of the first recorded final episodes:
             (episode, state, action, k, steps executed).
         visits: (S,) int64 state visit counts over those recorded episodes.
-        q: (S, A) float64 final behaviour table; j: (S * A, K) final skip table. For
-            ``amrl``: q is (S, 2A), action a without measuring at column 2a, with
-            measuring at 2a + 1, and j the learned transition counts (S * A, S).
+        tables: the learned tables by name (``params.table_shapes``): ``q`` always,
+            ``skip`` for the skip agents, ``counts`` for AMRL.
         kernel_seconds: wall time spent inside the kernels.
     """
 
@@ -74,9 +75,46 @@ class RunResult:
     final: Episodes
     records: np.ndarray
     visits: np.ndarray
-    q: np.ndarray
-    j: np.ndarray
+    tables: dict[str, np.ndarray]
     kernel_seconds: float = 0.0
+
+    @property
+    def q(self) -> np.ndarray:
+        """The behaviour table (see ``tables``)."""
+        return self.tables["q"]
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Every array by a flat name (``train.steps``, ``tables.q``, ...): the codec of
+        the run store and of the tests' comparisons."""
+        arrays = {}
+        for part in _PARTS:
+            for f in fields(Episodes):
+                arrays[f"{part}.{f.name}"] = getattr(getattr(self, part), f.name)
+        arrays["eval_after"] = self.eval_after
+        arrays["records"] = self.records
+        arrays["visits"] = self.visits
+        for name, table in self.tables.items():
+            arrays[f"tables.{name}"] = table
+        return arrays
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], kernel_seconds: float = 0.0):
+        """The inverse of ``to_arrays`` (raises KeyError if an array is missing)."""
+        parts = {
+            part: Episodes(*(arrays[f"{part}.{f.name}"] for f in fields(Episodes)))
+            for part in _PARTS
+        }
+        tables = {k.split(".", 1)[1]: v for k, v in arrays.items() if k.startswith("tables.")}
+        if "q" not in tables:
+            raise KeyError("tables.q")
+        return cls(
+            **parts,
+            eval_after=arrays["eval_after"],
+            records=arrays["records"],
+            visits=arrays["visits"],
+            tables=tables,
+            kernel_seconds=kernel_seconds,
+        )
 
 
 def eval_points(episodes: int, every: int) -> np.ndarray:
@@ -112,24 +150,26 @@ def train_agent(
     """
     if impl not in ("kernel", "reference"):
         raise ValueError(f"impl must be 'kernel' or 'reference', got {impl!r}")
-    amrl = params.kind == AMRL
-    if amrl:
-        from sensecost.agents import amrl as amrl_kernels
-        from sensecost.agents import amrl_reference
-
-        backend = amrl_kernels if impl == "kernel" else amrl_reference
-    else:
-        backend = kernels if impl == "kernel" else reference
     kmdp = kernels.kernel_mdp(mdp)
     n_states, n_actions = mdp.n_states, mdp.n_actions
-    if amrl:
-        q = np.zeros((n_states, 2 * n_actions))
-        j = np.zeros((n_states * n_actions, n_states))
-    else:
-        q = np.zeros((n_states, n_actions))
-        j = np.zeros((n_states * n_actions, params.k_max))
+    tables = {
+        name: np.zeros(shape) for name, shape in table_shapes(params, n_states, n_actions).items()
+    }
+    q = tables["q"]
+    aux = next(
+        (t for name, t in tables.items() if name != "q"), np.zeros((n_states * n_actions, 1))
+    )
+    n_int, n_float = scratch_sizes(params, n_states, n_actions)
+    si = np.zeros(n_int, dtype=np.int64)
+    sf = np.zeros(n_float, dtype=np.float64)
     epsilons = epsilon_schedule(episodes, epsilon_start, epsilon_end, epsilon_decay)
-    train_rng, eval_rng = run_generators(seed)
+    train_gen, eval_gen = run_generators(seed)
+    if impl == "kernel":
+        backend = kernels
+        train_rng, eval_rng = kernels.rng_state(train_gen), kernels.rng_state(eval_gen)
+    else:
+        backend = reference
+        train_rng, eval_rng = train_gen, eval_gen
     points = eval_points(episodes, eval_every)
     train_out = Episodes.empty(episodes)
     eval_out = Episodes.empty((len(points), eval_episodes))
@@ -137,31 +177,37 @@ def train_agent(
     n_recorded = min(trajectory_episodes, final_episodes)
     records = np.zeros((n_recorded * params.max_steps, 5), dtype=np.int64)
     visits = np.zeros(n_states, dtype=np.int64)
-
-    def outs(e: Episodes):
-        return e.arrays() if amrl else e.kernel_arrays()
-
     t0 = time.perf_counter()
     backend.train(
         kmdp,
         params,
         q,
-        j,
+        aux,
+        si,
+        sf,
         epsilons,
         train_rng,
         eval_rng,
         eval_every if len(points) else 0,
         eval_episodes,
-        outs(train_out),
-        outs(eval_out),
+        train_out.arrays(),
+        eval_out.arrays(),
     )
     n_rec = backend.evaluate(
-        kmdp, params, q, j, eval_rng, final_episodes, n_recorded, outs(final), records, visits
+        kmdp,
+        params,
+        q,
+        aux,
+        si,
+        sf,
+        eval_rng,
+        final_episodes,
+        n_recorded,
+        final.arrays(),
+        records,
+        visits,
     )
     seconds = time.perf_counter() - t0
-    if not amrl:
-        for part in (train_out, eval_out, final):
-            part.observations[...] = part.decisions
     return RunResult(
         train=train_out,
         eval_after=points,
@@ -169,7 +215,6 @@ def train_agent(
         final=final,
         records=records[:n_rec].copy(),
         visits=visits,
-        q=q,
-        j=j,
+        tables=tables,
         kernel_seconds=seconds,
     )

@@ -52,17 +52,20 @@ def unknown_env_message(name: str) -> str:
 
 
 @lru_cache(maxsize=64)
-def _load_named(name: str, slip: float | None) -> TabularMDP:
+def _load_named(name: str, slip: float | None, slip_to: str) -> TabularMDP:
     grid = NAMED_MAPS[name]
-    if slip is not None and slip != grid.slip:
+    if (slip is not None and slip != grid.slip) or slip_to != grid.slip_to:
         if "~" not in "".join(grid.rows):
-            raise ValueError(f"env {name!r} has no stochastic '~' cells, so slip has no effect")
-        grid = parse_map(list(grid.rows), slip=slip, name=grid.name)
+            raise ValueError(
+                f"env {name!r} has no stochastic '~' cells, so slip and slip_to have no effect"
+            )
+        slip = grid.slip if slip is None else slip
+        grid = parse_map(list(grid.rows), slip=slip, name=grid.name, slip_to=slip_to)
     return from_grid(grid)
 
 
 @lru_cache(maxsize=256)
-def _load_random(name: str, slip: float | None) -> TabularMDP:
+def _load_random(name: str, slip: float | None, slip_to: str) -> TabularMDP:
     from dataclasses import replace
 
     from sensecost.envs.random_maps import generate, parse_random_id
@@ -72,7 +75,10 @@ def _load_random(name: str, slip: float | None) -> TabularMDP:
         raise UnknownEnvError(unknown_env_message(name))
     if slip is not None:
         spec = replace(spec, slip=slip)
-    return from_grid(generate(spec))
+    grid = generate(spec)
+    if slip_to != grid.slip_to:
+        grid = replace(grid, slip_to=slip_to)
+    return from_grid(grid)
 
 
 def is_random_id(name: str) -> bool:
@@ -97,30 +103,41 @@ def _load_gymnasium(name: str, kwargs: tuple) -> TabularMDP:
         env.close()
 
 
-def load_env(name: str, *, slip: float | None = None, gym_kwargs: dict | None = None) -> TabularMDP:
-    """The TabularMDP of a named map or a Gymnasium id.
+def load_env(
+    name: str,
+    *,
+    slip: float | None = None,
+    slip_to: str = "any",
+    gym_kwargs: dict | None = None,
+) -> TabularMDP:
+    """The TabularMDP of a named map, a random map id or a Gymnasium id.
 
     Args:
-        name: a named map (``cliff1``, ``zigzag2-stochastic``, ...) or a Gymnasium id
-            (``FrozenLake-v1``) whose unwrapped env has a ``P`` table.
-        slip: override the slip probability of a named map's ``~`` cells.
+        name: a named map (``cliff1``, ``zigzag2-stochastic``, ...), a random map id
+            (``random-8x10-p0.20-s0.30-seed7``) or a Gymnasium id (``FrozenLake-v1``)
+            whose unwrapped env has a ``P`` table.
+        slip: override the slip probability of a grid map's ``~`` cells.
+        slip_to: where a slipping step goes on a grid map (``any`` or ``other``, see
+            ``GridMap``).
         gym_kwargs: keyword arguments for ``gymnasium.make`` (e.g. ``is_slippery``).
 
     Raises:
         UnknownEnvError: the name is not known; the message lists the known ones.
     """
     if name in NAMED_MAPS:
-        return _load_named(name, slip)
+        return _load_named(name, slip, slip_to)
     if name.startswith("random-"):
-        return _load_random(name, slip)
+        return _load_random(name, slip, slip_to)
     registered = re.match(r"^sensecost/(.+)-v0$", name)
     if registered and registered.group(1) in NAMED_MAPS:
-        return _load_named(registered.group(1), slip)
+        return _load_named(registered.group(1), slip, slip_to)
     if is_gymnasium_id(name):
         return _load_gymnasium(name, tuple(sorted((gym_kwargs or {}).items())))
     raise UnknownEnvError(unknown_env_message(name))
 
 
-def load_inline(rows, *, slip: float = DEFAULT_SLIP, name: str = "custom") -> TabularMDP:
+def load_inline(
+    rows, *, slip: float = DEFAULT_SLIP, name: str = "custom", slip_to: str = "any"
+) -> TabularMDP:
     """Compile an inline map (list of row strings) after validating it."""
-    return from_grid(parse_map(rows, slip=slip, name=name))
+    return from_grid(parse_map(rows, slip=slip, name=name, slip_to=slip_to))

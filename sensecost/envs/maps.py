@@ -25,6 +25,9 @@ CELL_CHARS = {
     "#": "wall",
 }
 DEFAULT_SLIP = 0.1
+#: Where a slipping step goes: ``any`` of the four actions uniformly (the default), or
+#: one of the ``other`` three (TempoRL's public code).
+SLIP_TO = ("any", "other")
 
 
 class MapError(ValueError):
@@ -37,14 +40,17 @@ class GridMap:
 
     Attributes:
         rows: the map, one string per row, all of the same width.
-        slip: probability (0..1) that an action taken on a ``~`` cell is replaced by a
-            uniformly random one of the four actions.
+        slip: probability (0..1) that an action taken on a ``~`` cell slips.
         name: a label for messages and plots.
+        slip_to: what a slipping step executes: ``any`` of the four actions uniformly
+            (so the chosen one with probability 1 - slip + slip / 4), or one of the
+            ``other`` three uniformly (the chosen one with probability 1 - slip).
     """
 
     rows: tuple[str, ...]
     slip: float = DEFAULT_SLIP
     name: str = "custom"
+    slip_to: str = "any"
 
     @property
     def height(self) -> int:
@@ -67,12 +73,15 @@ class GridMap:
         return [(r, c) for r, row in enumerate(self.rows) for c, ch in enumerate(row) if ch == char]
 
 
-def parse_map(rows, *, slip: float = DEFAULT_SLIP, name: str = "custom") -> GridMap:
+def parse_map(
+    rows, *, slip: float = DEFAULT_SLIP, name: str = "custom", slip_to: str = "any"
+) -> GridMap:
     """Validate ``rows`` (a list of strings, or one newline-separated string) into a GridMap.
 
     Raises:
         MapError: empty map, ragged rows, an unknown character, no start or several
-            starts, no goal, or a slip outside [0, 1]; the message names row and column.
+            starts, no goal, a slip outside [0, 1] or an unknown ``slip_to``; the message
+            names row and column.
     """
     if isinstance(rows, str):
         rows = [line.strip() for line in rows.strip().splitlines()]
@@ -104,7 +113,10 @@ def parse_map(rows, *, slip: float = DEFAULT_SLIP, name: str = "custom") -> Grid
         raise MapError(f"map {name!r}: no goal cell 'G'; a map needs at least one")
     if not (0.0 <= slip <= 1.0):
         raise MapError(f"map {name!r}: slip must be a probability in [0, 1], got {slip}")
-    return GridMap(rows=tuple(rows), slip=float(slip), name=name)
+    if slip_to not in SLIP_TO:
+        allowed = ", ".join(SLIP_TO)
+        raise MapError(f"map {name!r}: slip_to must be one of {allowed}, got {slip_to!r}")
+    return GridMap(rows=tuple(rows), slip=float(slip), name=name, slip_to=slip_to)
 
 
 def mark_stochastic(rows: tuple[str, ...], columns: range) -> tuple[str, ...]:

@@ -135,12 +135,20 @@ def _pack(name, outcomes, start_states, start_prob, absorbing, grid=None, stocha
     )
 
 
+def _slip_prob(grid: GridMap, chosen: int, executed: int) -> float:
+    """Probability that ``executed`` runs when ``chosen`` is taken on a ``~`` cell."""
+    if grid.slip_to == "other":
+        return 1.0 - grid.slip if executed == chosen else grid.slip / (N_ACTIONS - 1)
+    return (1.0 - grid.slip) * (executed == chosen) + grid.slip / N_ACTIONS
+
+
 def from_grid(grid: GridMap) -> TabularMDP:
     """Compile a validated grid map (DESIGN section 3) into a TabularMDP.
 
     Moves off the grid or into ``#`` stay in place with reward 0; entering ``P`` gives -1
     and ``FAIL``, entering ``G`` gives +1 and ``GOAL``. On ``~`` cells the executed action
-    is, with probability ``grid.slip``, drawn uniformly from all four actions. Pits and
+    is, with probability ``grid.slip``, drawn uniformly from all four actions
+    (``grid.slip_to == "any"``) or from the three others (``"other"``). Pits and
     goals are absorbing: their own rows are zero-reward self-loops that are never used.
     """
     h, w = grid.height, grid.width
@@ -166,13 +174,7 @@ def from_grid(grid: GridMap) -> TabularMDP:
             if ch in "PG":
                 row.append([(1.0, s, 0.0, FAIL if ch == "P" else GOAL)])
             elif ch == "~" and grid.slip > 0:
-                spread = grid.slip / N_ACTIONS
-                row.append(
-                    [
-                        ((1.0 - grid.slip) * (b == a) + spread, *move(r, c, b))
-                        for b in range(N_ACTIONS)
-                    ]
-                )
+                row.append([(_slip_prob(grid, a, b), *move(r, c, b)) for b in range(N_ACTIONS)])
             else:
                 row.append([(1.0, *move(r, c, a))])
         outcomes.append(row)

@@ -1,0 +1,224 @@
+"""The agent's config: one pydantic model, every field documented where it is declared.
+
+``AgentSpec`` is what a spec's ``agents:`` entries validate into. ``resolve`` fills the
+learning fields a spec sets for every agent (gamma, alpha, epsilon) and normalises the
+fields that do not apply to the agent's kind to their defaults, so two agents that must
+learn the same thing have the same resolved config (and the same cache key).
+``kernel_params`` turns a resolved agent into the kernels' ``KernelParams``.
+
+Which fields apply to which kind is written once, in ``FIELD_KINDS``; the values a kind
+fixes (TempoRL: no cost, every sub-sequence updated) once, in ``KIND_VALUES``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+
+from sensecost.agents.params import (
+    AMRL,
+    COST_MODE_CODES,
+    FIXED,
+    KIND_CODES,
+    SKIP,
+    SKIP_BOOTSTRAP_CODES,
+    KernelParams,
+)
+from sensecost.models import Probability, Strict
+
+#: Largest repetition count (k_max, k) a spec may ask for.
+MAX_K = 100
+#: The thesis' discount factor (section 4.1.3: "We use gamma = 1 for all our experiments").
+DEFAULT_GAMMA = 1.0
+#: The learning rate; the thesis gives none.
+DEFAULT_ALPHA = 0.1
+
+AgentKind = Literal["q", "skip", "fixed", "temporl", "amrl"]
+
+#: field -> the kinds it applies to; setting it on another kind is an error.
+FIELD_KINDS: dict[str, tuple[str, ...]] = {
+    "k_max": ("skip", "temporl"),
+    "k": ("fixed",),
+    "cost": ("q", "skip", "fixed"),
+    "cost_mode": ("q", "skip", "fixed"),
+    "cost_in_q": ("q", "skip", "fixed"),
+    "skip_bootstrap": ("skip",),
+    "skip_updates": ("skip",),
+    "k_ties": ("skip", "temporl"),
+    "obs_cost": ("amrl",),
+    "legacy_terminal_updates": ("q", "skip", "fixed"),
+    "intermediate_updates": ("q", "skip", "fixed"),
+}
+#: kind -> the values it fixes whatever the spec says (and may not be set).
+KIND_VALUES: dict[str, dict[str, Any]] = {"temporl": {"cost": 0.0, "skip_updates": "all"}}
+
+
+class EpsilonSpec(Strict):
+    """Exploration: the same rate drives the action and the skip choice."""
+
+    start: Probability = Field(1.0, description="Rate at the first training episode.")
+    end: Probability = Field(0.0, description="Rate at the last training episode.")
+    decay: Literal["linear", "log", "const"] = Field(
+        "linear",
+        description="linear (the thesis: 'epsilon is linearly decayed from 1.0 to 0.0 over "
+        "all episodes'), log (geometric down to max(end, 1e-6), as TempoRL) or const "
+        "(start throughout).",
+    )
+
+
+class AgentSpec(Strict):
+    """One agent. Fields that do not apply to its kind may not be set."""
+
+    kind: AgentKind = Field(
+        description="q: Q-learning, one decision per step (the thesis' baseline, 'k = 1'). "
+        "skip: the thesis' agent, a behaviour table Q for the action and a skip table J "
+        "for how many steps to repeat it. fixed: the chosen action repeated k times. "
+        "temporl: TempoRL (Biedenkapp et al., ICML 2021), the skip agent with c = 0 and "
+        "skip_updates all. amrl: Active-Measure RL (Bellinger et al., 2021), which decides "
+        "every step whether to pay obs_cost to measure the next state."
+    )
+    k_max: int = Field(
+        7,
+        ge=1,
+        le=MAX_K,
+        description="skip, temporl: the largest repetition count K ('We set k_max = 7 in "
+        "most of our experiments').",
+    )
+    k: int = Field(2, ge=1, le=MAX_K, description="fixed: the constant repetition count.")
+    cost: float = Field(
+        0.01,
+        ge=0.0,
+        description="c >= 0, the magnitude of the sensing cost; how it enters the reward is "
+        "cost_mode. The thesis gives no value; 0.01 is this project's default.",
+    )
+    cost_mode: Literal["skip_reward", "observation_cost"] = Field(
+        "skip_reward",
+        description="skip_reward: +c on every step that is not observed (eq. 3.1, "
+        "'r_int(t) = 0 if observing at timestep t, c otherwise'). observation_cost: -c on "
+        "every observed step, once per decision (chapter 1: 'the agent can either choose "
+        "to observe at a cost, or to skip sensing the environment (at no cost)').",
+    )
+    cost_in_q: bool = Field(
+        False,
+        description="Whether Q's one-step updates learn the total reward r_ext + r_int "
+        "(eq. 3.2, 'the total reward function can be expressed as r = r_ext(s_t) + "
+        "r_int(t)') or the extrinsic reward only (the skip table always learns the total).",
+    )
+    skip_bootstrap: Literal["q", "j_greedy", "j_max"] = Field(
+        "q",
+        description="skip: what J's target bootstraps from at the state s' where a "
+        "macro-step ends. q: gamma^n max_a Q(s'). j_greedy: gamma^n max_k J(s', a*, k) for "
+        "the greedy action a* of Q(s'), the value of the composite greedy policy "
+        "('pi_a first determines the action given the current state, and pi_k outputs "
+        "the skip number given current state and action'; with random tie-breaking the "
+        "mean over tied a*). j_max: gamma^n max_{a,k} J(s', a, k).",
+    )
+    intermediate_updates: bool = Field(
+        True,
+        description="Update Q with every executed one-step transition; false: once "
+        "per macro-step from what was observed.",
+    )
+    skip_updates: Literal["chosen", "all"] = Field(
+        "chosen",
+        description="skip: update J for the chosen k only, or also for every "
+        "sub-sequence of the macro-step (TempoRL).",
+    )
+    tie_break: Literal["random", "first"] = Field(
+        "random", description="How greedy ties are broken (actions, and skips in training)."
+    )
+    k_ties: Literal["random", "largest"] = Field(
+        "random",
+        description="skip, temporl: at greedy evaluation, how ties between skip lengths are "
+        "broken: as tie_break, or the largest k (TempoRL's code).",
+    )
+    obs_cost: float = Field(
+        0.01,
+        ge=0.0,
+        description="amrl: the cost of measuring the next state, subtracted from its reward.",
+    )
+    legacy_terminal_updates: bool = Field(
+        False,
+        description="Re-implement TempoRL's public tabular code at episode ends "
+        "(docs/design.md): the rest of a macro-step that ended the episode is still "
+        "learned from, and no target is masked at terminal states.",
+    )
+    gamma: Probability | None = Field(None, description="Overrides the spec's gamma.")
+    alpha: float | None = Field(None, gt=0.0, le=1.0, description="Overrides the spec's alpha.")
+    epsilon: EpsilonSpec | None = Field(None, description="Overrides the spec's epsilon.")
+
+    @model_validator(mode="after")
+    def _fields_apply_to_kind(self) -> AgentSpec:
+        for name in sorted(self.model_fields_set):
+            kinds = FIELD_KINDS.get(name)
+            if kinds is not None and self.kind not in kinds:
+                allowed = " or ".join(repr(k) for k in kinds)
+                raise ValueError(f"{name} applies only to kind {allowed}, not to {self.kind!r}")
+            if name in KIND_VALUES.get(self.kind, {}):
+                fixed = KIND_VALUES[self.kind][name]
+                raise ValueError(f"{name} is fixed at {fixed!r} for kind {self.kind!r}")
+        return self
+
+    @property
+    def is_resolved(self) -> bool:
+        return None not in (self.gamma, self.alpha, self.epsilon)
+
+    def resolve(
+        self,
+        *,
+        gamma: float = DEFAULT_GAMMA,
+        alpha: float = DEFAULT_ALPHA,
+        epsilon: EpsilonSpec | None = None,
+    ) -> AgentSpec:
+        """The agent with every field explicit: its own gamma, alpha and epsilon, or the
+        spec's given here; fields that do not apply to its kind at their defaults, and
+        the values its kind fixes."""
+        values = dict(self)
+        for name, kinds in FIELD_KINDS.items():
+            if self.kind not in kinds:
+                values[name] = type(self).model_fields[name].default
+        values.update(KIND_VALUES.get(self.kind, {}))
+        values["gamma"] = self.gamma if self.gamma is not None else float(gamma)
+        values["alpha"] = self.alpha if self.alpha is not None else float(alpha)
+        values["epsilon"] = self.epsilon or epsilon or EpsilonSpec()
+        return type(self).model_construct(_fields_set=set(values), **values)
+
+    def kernel_params(self, max_steps: int) -> KernelParams:
+        """The kernels' record of this agent on an env with time limit ``max_steps``."""
+        a = self if self.is_resolved else self.resolve()
+        code = KIND_CODES[a.kind]
+        return KernelParams(
+            kind=code,
+            k_max=a.k_max if code == SKIP else 1,
+            fixed_k=a.k if code == FIXED else 1,
+            cost=float(a.cost),
+            cost_mode=COST_MODE_CODES[a.cost_mode],
+            cost_in_q=bool(a.cost_in_q),
+            skip_bootstrap=SKIP_BOOTSTRAP_CODES[a.skip_bootstrap],
+            alpha=float(a.alpha),
+            gamma=float(a.gamma),
+            intermediate_updates=bool(a.intermediate_updates) or code == AMRL,
+            skip_updates_all=a.skip_updates == "all",
+            tie_random=a.tie_break == "random",
+            k_ties_largest=a.k_ties == "largest",
+            max_steps=int(max_steps),
+            legacy_terminal=bool(a.legacy_terminal_updates),
+            obs_cost=float(a.obs_cost),
+        )
+
+    def settings(self) -> dict[str, Any]:
+        """The resolved agent as flat columns (``epsilon.start`` and so on) for tables."""
+        a = self if self.is_resolved else self.resolve()
+        out = {}
+        for name, value in a.model_dump(mode="json").items():
+            if isinstance(value, dict):
+                out.update({f"{name}.{k}": v for k, v in value.items()})
+            else:
+                out[name] = value
+        return out
+
+
+def make_params(kind: str = "skip", *, max_steps: int = 100, **fields) -> KernelParams:
+    """KernelParams of an agent given by its spec fields (a shortcut for code and tests):
+    ``make_params("skip", k_max=3, gamma=0.9)``. Defaults are AgentSpec's."""
+    return AgentSpec(kind=kind, **fields).kernel_params(max_steps)
