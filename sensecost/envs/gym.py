@@ -1,7 +1,8 @@
 """A ``gymnasium.Env`` over the same TabularMDP arrays the kernels use.
 
 Importing ``sensecost`` registers every named map as ``sensecost/<name>-v0`` with a
-``TimeLimit`` of 100 steps (DESIGN section 3; truncation, not termination).
+``TimeLimit`` of 100 steps (DESIGN section 3; truncation, not termination), and as
+``sensecost/<name>-sensing-v0`` wrapped in ``SensingCost`` (``sensecost.wrappers``).
 """
 
 from __future__ import annotations
@@ -92,7 +93,12 @@ def render_text(mdp: TabularMDP, agent: int | None = None) -> str:
 
 
 def register_named_envs() -> None:
-    """Register ``sensecost/<name>-v0`` for every named map (idempotent)."""
+    """Register ``sensecost/<name>-v0`` for every named map (idempotent).
+
+    Also ``sensecost/<name>-sensing-v0``: the same env (time limit inside, in env steps)
+    wrapped in ``sensecost.wrappers.SensingCost`` with its defaults; its kwargs pass through
+    ``gymnasium.make``.
+    """
     from sensecost.envs.catalog import named_env_names
 
     for name in named_env_names():
@@ -103,6 +109,13 @@ def register_named_envs() -> None:
                 entry_point="sensecost.envs.gym:TabularEnv",
                 kwargs={"mdp": name},
                 max_episode_steps=DEFAULT_MAX_STEPS,
+            )
+        sensing_id = f"sensecost/{name}-sensing-v0"
+        if sensing_id not in gymnasium.registry:
+            gymnasium.register(
+                id=sensing_id,
+                entry_point="sensecost.wrappers:sensing_env",
+                kwargs={"mdp": name},
             )
 
 
