@@ -8,7 +8,10 @@ same footing. Importing it registers the named maps as Gymnasium envs
 
 __version__ = "0.1.0"
 
-#: Bumped whenever a change to the kernels can change a result; part of every cache key.
-KERNEL_VERSION = "3"
+from sensecost.version import kernel_version  # noqa: E402
+
+#: A hash of the code that decides what a run computes (``sensecost.version``); part of
+#: every cache key.
+KERNEL_VERSION = kernel_version()
 
 import sensecost.envs.gym  # noqa: E402,F401  (registers sensecost/<name>-v0)

@@ -2,8 +2,8 @@
 
 Times training on one MDP with one seed: the ``q`` and ``skip`` kernels (the targets),
 ``temporl`` and ``amrl``, each beside its pure-Python reference on the same work, in the
-same process. Compilation (or loading the
-numba cache) is timed separately and excluded from the throughput figures.
+same process. Compilation (or loading the numba cache) is timed separately and excluded
+from the throughput figures.
 """
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ import time
 
 import numpy as np
 
-from sensecost.agents import amrl, amrl_reference, kernels, reference
-from sensecost.agents.params import AMRL, epsilon_schedule, make_params
+from sensecost.agents import kernels, reference
+from sensecost.agents.params import epsilon_schedule, scratch_sizes, table_shapes
 from sensecost.agents.run import Episodes
+from sensecost.agents.spec import make_params
 from sensecost.envs import load_env
 from sensecost.seeding import run_generators
 
@@ -27,18 +28,17 @@ BENCH_AGENTS = {
 }
 
 
-def _backends(params):
-    """(kernel module, reference module) for an agent."""
-    return (amrl, amrl_reference) if params.kind == AMRL else (kernels, reference)
-
-
 def _train_once(backend, kmdp, params, n_states, n_actions, episodes, seed) -> tuple[float, int]:
     """(seconds, environment steps) of one training run without evaluation."""
-    is_amrl = params.kind == AMRL
-    q = np.zeros((n_states, 2 * n_actions if is_amrl else n_actions))
-    j = np.zeros((n_states * n_actions, n_states if is_amrl else params.k_max))
+    tables = [np.zeros(s) for s in table_shapes(params, n_states, n_actions).values()]
+    q = tables[0]
+    aux = tables[1] if len(tables) > 1 else np.zeros((n_states * n_actions, 1))
+    n_int, n_float = scratch_sizes(params, n_states, n_actions)
+    si, sf = np.zeros(n_int, dtype=np.int64), np.zeros(n_float)
     eps = epsilon_schedule(episodes)
     train_rng, eval_rng = run_generators(seed)
+    if backend is kernels:
+        train_rng, eval_rng = kernels.rng_state(train_rng), kernels.rng_state(eval_rng)
     out = Episodes.empty(episodes)
     no_eval = Episodes.empty((0, 0))
     t0 = time.perf_counter()
@@ -46,14 +46,16 @@ def _train_once(backend, kmdp, params, n_states, n_actions, episodes, seed) -> t
         kmdp,
         params,
         q,
-        j,
+        aux,
+        si,
+        sf,
         eps,
         train_rng,
         eval_rng,
         0,
         0,
-        out.arrays() if is_amrl else out.kernel_arrays(),
-        no_eval.arrays() if is_amrl else no_eval.kernel_arrays(),
+        out.arrays(),
+        no_eval.arrays(),
     )
     return time.perf_counter() - t0, int(out.steps.sum())
 
@@ -68,12 +70,11 @@ def run_bench(
     """Benchmark figures as a JSON-friendly dict.
 
     Keys: ``env``, ``episodes``, ``seed``, ``machine``, ``python``, ``numba``,
-    ``compile_seconds`` and ``amrl_compile_seconds`` (each kernel's first call, on a
-    tiny run: compilation or loading numba's cache), and ``agents``: per agent name,
-    ``env_steps`` (training steps of the run),
-    ``kernel_seconds`` (best of ``repeats``), ``kernel_steps_per_second``, and when the
-    reference runs, ``reference_seconds``, ``reference_steps_per_second`` and ``speedup``
-    (kernel over reference throughput).
+    ``compile_seconds`` (the kernel's first call, on a tiny run: compilation or loading
+    numba's cache), and ``agents``: per agent name, ``env_steps`` (training steps of the
+    run), ``kernel_seconds`` (best of ``repeats``), ``kernel_steps_per_second``, and when
+    the reference runs, ``reference_seconds``, ``reference_steps_per_second`` and
+    ``speedup`` (kernel over reference throughput).
     """
     import numba
 
@@ -89,19 +90,15 @@ def run_bench(
         "compile_seconds": 0.0,
         "agents": {},
     }
-    # One kernel serves q, skip, fixed and temporl, another amrl: each kernel's first call
-    # compiles it (or loads numba's on-disk cache) and is timed on its own.
+    # One kernel serves every kind; its first call compiles it (or loads numba's cache).
     t0 = time.perf_counter()
-    _train_once(kernels, kmdp, make_params("q"), mdp.n_states, mdp.n_actions, 2, seed)
+    for kw in BENCH_AGENTS.values():
+        _train_once(kernels, kmdp, make_params(**kw), mdp.n_states, mdp.n_actions, 2, seed)
     figures["compile_seconds"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    _train_once(amrl, kmdp, make_params("amrl"), mdp.n_states, mdp.n_actions, 2, seed)
-    figures["amrl_compile_seconds"] = time.perf_counter() - t0
     for name, kw in BENCH_AGENTS.items():
         params = make_params(**kw)
-        kernel, ref = _backends(params)
         runs = [
-            _train_once(kernel, kmdp, params, mdp.n_states, mdp.n_actions, episodes, seed)
+            _train_once(kernels, kmdp, params, mdp.n_states, mdp.n_actions, episodes, seed)
             for _ in range(repeats)
         ]
         seconds = min(r[0] for r in runs)
@@ -113,7 +110,7 @@ def run_bench(
         }
         if reference_too:
             ref_seconds, ref_steps = _train_once(
-                ref, kmdp, params, mdp.n_states, mdp.n_actions, episodes, seed
+                reference, kmdp, params, mdp.n_states, mdp.n_actions, episodes, seed
             )
             assert ref_steps == steps, "kernel and reference disagree; run the tests"
             row["reference_seconds"] = ref_seconds

@@ -179,8 +179,7 @@ def bench(
         )
     console.print(table)
     console.print(
-        "first kernel call (compilation or numba cache load): "
-        f"{figures['compile_seconds']:.2f} s, amrl {figures['amrl_compile_seconds']:.2f} s",
+        f"first kernel call (compilation or numba cache load): {figures['compile_seconds']:.2f} s",
         style="dim",
     )
 

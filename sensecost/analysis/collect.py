@@ -13,6 +13,7 @@ import numpy as np
 
 from sensecost.runner import store
 from sensecost.runner.matrix import RunTask
+from sensecost.runner.spec import RunConfig
 
 METRIC_NAMES = ("ext_return", "total_return", "steps", "decisions", "outcome", "observations")
 
@@ -38,7 +39,7 @@ class Group:
     point: str
     env: str
     agent: str
-    config: dict
+    config: RunConfig
     seeds: np.ndarray
     train: dict[str, np.ndarray]
     eval_after: np.ndarray
@@ -53,7 +54,7 @@ class Group:
 
     @property
     def kind(self) -> str:
-        return self.config["agent"]["kind"]
+        return self.config.agent.kind
 
 
 def collect(tasks: list[RunTask], cache: Path, results: dict | None = None) -> list[Group]:

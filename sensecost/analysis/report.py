@@ -26,7 +26,6 @@ from matplotlib.figure import Figure
 
 from sensecost.analysis import beyond_report, figures, tables
 from sensecost.analysis.collect import Group, collect
-from sensecost.runner.compute import env_from_config
 from sensecost.runner.outputs import git_state, write_atomic, write_csv
 from sensecost.runner.session import Plan
 
@@ -110,7 +109,7 @@ def _trajectory_figure(groups: list[Group], env: str, stochastic: str) -> Figure
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (g, title) in zip(axes, panels, strict=True):
         i = figures.median_seed(g)
-        mdp = env_from_config(g.config["env"])
+        mdp = g.config.env.mdp()
         figures.plot_trajectories(
             mdp,
             g.records[i],

@@ -6,6 +6,7 @@ solver; writing files is ``report.py``'s job.
 
 from __future__ import annotations
 
+import json
 from functools import lru_cache
 
 import numpy as np
@@ -14,7 +15,6 @@ import pandas as pd
 from sensecost.analysis import stats
 from sensecost.analysis.collect import Group
 from sensecost.analysis.thesis import thesis_value
-from sensecost.runner.compute import env_from_config
 from sensecost.solve import fewest_decisions, optimal_values, shortest_path
 
 #: Rolling window (training episodes) of the learning curves.
@@ -26,28 +26,14 @@ SPEED_FRACTIONS = (0.5, 0.9)
 CURVE_METRICS = ("ext_return", "decisions", "steps")
 
 
-def _frozen(env: dict) -> tuple:
-    """A hashable copy of a run's env config (for caching the exact figures)."""
-    out = []
-    for k, v in sorted(env.items()):
-        if isinstance(v, list):
-            v = tuple(v)
-        elif isinstance(v, dict):
-            v = tuple(sorted(v.items()))
-        out.append((k, v))
-    return tuple(out)
+def _env_mdp(frozen: str):
+    from sensecost.envs.spec import compile_config
+
+    return compile_config(frozen)
 
 
 @lru_cache(maxsize=1024)
-def _env_mdp(frozen: tuple):
-    env = dict(frozen)
-    env["map"] = list(env["map"]) if env["map"] is not None else None
-    env["gym_kwargs"] = dict(env["gym_kwargs"])
-    return env_from_config(env)
-
-
-@lru_cache(maxsize=1024)
-def _optimal_return(frozen: tuple, horizon: int) -> float:
+def _optimal_return(frozen: str, horizon: int) -> float:
     """Optimal expected extrinsic return from the start distribution, undiscounted."""
     mdp = _env_mdp(frozen)
     values, _ = optimal_values(mdp, k_max=1, cost=0.0, gamma=1.0, horizon=horizon)
@@ -55,12 +41,12 @@ def _optimal_return(frozen: tuple, horizon: int) -> float:
 
 
 @lru_cache(maxsize=1024)
-def _shortest(frozen: tuple, horizon: int):
+def _shortest(frozen: str, horizon: int):
     return shortest_path(_env_mdp(frozen), horizon=horizon)
 
 
 @lru_cache(maxsize=1024)
-def _fewest(frozen: tuple, k_max: int, horizon: int):
+def _fewest(frozen: str, k_max: int, horizon: int):
     return fewest_decisions(_env_mdp(frozen), k_max=k_max, horizon=horizon)[0]
 
 
@@ -73,15 +59,15 @@ def dp_limits(group: Group) -> dict:
     with the agent's k_max (1 for q and amrl; for fixed, ceil(shortest path / k)).
     Each figure is computed once per env (and k_max).
     """
-    env = group.config["env"]
-    agent = group.config["agent"]
-    frozen = _frozen(env)
-    horizon = env["max_steps"]
+    env = group.config.env
+    agent = group.config.agent
+    frozen = json.dumps(env.config(), sort_keys=True)
+    horizon = env.max_steps
     steps = _shortest(frozen, horizon)
-    k_max = agent["k_max"] if agent["kind"] in ("skip", "temporl") else 1
+    k_max = agent.k_max if agent.kind in ("skip", "temporl") else 1
     decisions = _fewest(frozen, k_max, horizon) if k_max > 1 else steps
-    if agent["kind"] == "fixed" and steps is not None:
-        decisions = int(np.ceil(steps / agent["k"]))
+    if agent.kind == "fixed" and steps is not None:
+        decisions = int(np.ceil(steps / agent.k))
     return {
         "limit_return": _optimal_return(frozen, horizon),
         "limit_steps": steps,

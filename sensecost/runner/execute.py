@@ -176,7 +176,7 @@ def execute(
                     cache,
                     task.key,
                     result,
-                    {"config": task.config, "wall_seconds": seconds},
+                    {"config": task.config.canonical(), "wall_seconds": seconds},
                 )
                 report.results[task.key] = result
                 if task.key in corrupt_keys:

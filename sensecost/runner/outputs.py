@@ -235,7 +235,7 @@ def write_outputs(
         "seeds": base.seed_indices,
         "root_seed": base.root_seed,
         "seed_derivation": "numpy SeedSequence(entropy=root_seed, spawn_key=(sha256 words "
-        "of env, sha256 words of agent, seed index)); spawn(2) -> train, eval PCG64",
+        "of the env identity, seed index)); spawn(2) -> train, eval SFC64",
         "overrides": overrides,
         "versions": versions(),
         "git": git_state(outputs=out_dir.parent),

@@ -36,20 +36,49 @@ class Plan:
         return bool(self.points[0].spec.sweep)
 
 
+def output_folder(name: str, overrides: dict, sweep: dict | None = None) -> str:
+    """The results folder name of a spec run with ``overrides``: the spec's name alone
+    without overrides, else ``name+key=value+...`` (safe characters only; a hash when
+    long), so a quick or overridden run never writes into the spec's own results."""
+    import hashlib
+    import re
+
+    from sensecost.runner.load import describe_overrides
+
+    if not overrides and not sweep:
+        return name
+    tag = describe_overrides(overrides, sweep)
+    safe = re.sub(r"[^A-Za-z0-9_.=+-]+", "-", tag.replace(",", "+")).strip("-")
+    if len(name) + 1 + len(safe) > 100:
+        safe = "overrides-" + hashlib.sha256(tag.encode()).hexdigest()[:12]
+    return f"{name}+{safe}"
+
+
 def plan(
     spec_file: str | Path,
     *,
     out: str | Path = DEFAULT_OUT,
     episodes: int | None = None,
     seeds: int | None = None,
+    overrides: dict | None = None,
+    sweep: dict | None = None,
 ) -> Plan:
-    """Validate ``spec_file`` and expand it into tasks (raises ``SpecError``)."""
+    """Validate ``spec_file`` and expand it into tasks (raises ``SpecError``).
+
+    ``overrides`` and ``sweep`` are command-line style changes (see ``load_spec``);
+    ``episodes`` and ``seeds`` are short for two overrides. An overridden plan writes to
+    its own folder (``output_folder``).
+    """
     spec_file = Path(spec_file)
-    points = load_spec(spec_file, episodes=episodes, seeds=seeds)
+    overrides = dict(overrides or {})
+    for key, value in (("episodes", episodes), ("seeds", seeds)):
+        if value is not None:
+            overrides[key] = value
+    points = load_spec(spec_file, overrides=overrides, sweep=sweep)
     tasks = expand(points)
-    out_dir = Path(out) / points[0].spec.name
-    overrides = {k: v for k, v in {"episodes": episodes, "seeds": seeds}.items() if v is not None}
-    return Plan(spec_file, points, tasks, out_dir, overrides)
+    folder = output_folder(points[0].spec.name, overrides, sweep)
+    recorded = {**overrides, **({"sweep": sweep} if sweep else {})}
+    return Plan(spec_file, points, tasks, Path(out) / folder, recorded)
 
 
 def cache_status(p: Plan, cache: Path) -> tuple[int, int]:

@@ -12,16 +12,13 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
-from sensecost.agents.run import Episodes, RunResult
+from sensecost.agents.run import RunResult
 
 DEFAULT_CACHE = Path(".sensecost/cache")
-_PARTS = ("train", "eval", "final")
-_TABLES = ("eval_after", "records", "visits", "q", "j")
 
 
 class CorruptRun(Exception):
@@ -46,12 +43,7 @@ def save_run(cache: Path, key: str, result: RunResult, meta: dict) -> Path:
     """Atomically write ``result`` under ``key``; ``meta`` (JSON data) is stored beside it."""
     target = path_for(cache, key)
     target.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {}
-    for part in _PARTS:
-        for f in fields(Episodes):
-            arrays[f"{part}.{f.name}"] = getattr(getattr(result, part), f.name)
-    for name in _TABLES:
-        arrays[name] = getattr(result, name)
+    arrays = result.to_arrays()
     meta = {**meta, "key": key, "kernel_seconds": result.kernel_seconds}
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
     fd, tmp = tempfile.mkstemp(
@@ -84,11 +76,7 @@ def load_run(cache: Path, key: str) -> tuple[RunResult, dict]:
         with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}  # reads (and CRC-checks) all
         meta = json.loads(str(arrays.pop("meta")))
-        parts = {
-            part: Episodes(*(arrays[f"{part}.{f.name}"] for f in fields(Episodes)))
-            for part in _PARTS
-        }
-        tables = {name: arrays[name] for name in _TABLES}
+        result = RunResult.from_arrays(arrays, float(meta.get("kernel_seconds", 0.0)))
     except Exception as exc:
         # Damaged bytes surface as many types (BadZipFile, zlib.error, NotImplementedError
         # for a garbled compression method, tokenize.TokenError from a garbled .npy
@@ -96,7 +84,6 @@ def load_run(cache: Path, key: str) -> tuple[RunResult, dict]:
         raise CorruptRun(f"{path}: {type(exc).__name__}: {exc}") from None
     if meta.get("key") != key:
         raise CorruptRun(f"{path}: holds run {meta.get('key')!r}, not {key!r}")
-    result = RunResult(**parts, **tables, kernel_seconds=float(meta.get("kernel_seconds", 0.0)))
     return result, meta
 
 

@@ -1,0 +1,39 @@
+"""Documented limits on what a spec or a command may ask for (docs/limits.md).
+
+Each limit is checked when a spec is validated (exit code 2, a message naming the limit),
+before anything is computed, so a typo such as ``episodes: 1e9`` fails in milliseconds
+instead of after hours or gigabytes. They are generous: the thesis' whole chapter 4 uses a
+small fraction of each.
+"""
+
+#: Training episodes per run: a run keeps six per-episode metrics (33 bytes an episode).
+MAX_EPISODES = 1_000_000
+#: Seeds per spec (a count, or the length of an explicit list); seed indices are below
+#: ``MAX_SEED_INDEX`` (SeedSequence spawn keys are 32-bit words).
+MAX_SEEDS = 10_000
+MAX_SEED_INDEX = 2**32 - 1
+#: Runs in one spec, over every sweep point, env, agent and seed.
+MAX_RUNS = 200_000
+#: Training episodes summed over every run of one spec: the per-episode data an analysis
+#: holds at once (about 6.6 GB at the limit).
+MAX_TOTAL_EPISODES = 200_000_000
+#: The time limit of an episode, in environment steps.
+MAX_STEPS = 100_000
+#: Cells of a grid map (inline or random), e.g. 100 x 100; the solver's tables grow with
+#: cells x actions x k_max x horizon.
+MAX_MAP_CELLS = 10_000
+#: Maps in one random family, and envs in one spec.
+MAX_RANDOM_MAPS = 1_000
+MAX_ENVS = 10_000
+#: Agents in one spec, and points of a sweep grid or named variants.
+MAX_AGENTS = 1_000
+MAX_POINTS = 10_000
+#: Greedy episodes kept per run (evaluation points x episodes per point, plus the final
+#: ones), and recorded trajectory episodes.
+MAX_EVAL_EPISODES = 10_000_000
+MAX_TRAJECTORY_EPISODES = 1_000
+#: Work of one exact solution: states x actions x k_max x horizon (numpy operations on
+#: arrays of that size; about a minute at the limit).
+MAX_SOLVE_WORK = 2_000_000_000
+#: Parallel workers of one command (more than the runs to compute are never started).
+MAX_JOBS = 256
