@@ -26,7 +26,6 @@ RESULT_SOURCES = (
     "envs/random_maps.py",
     "envs/spec.py",
     "runner/compute.py",
-    "runner/spec.py",
     "seeding.py",
 )
 

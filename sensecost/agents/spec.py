@@ -178,6 +178,10 @@ class AgentSpec(Strict):
             if self.kind not in kinds:
                 values[name] = type(self).model_fields[name].default
         values.update(KIND_VALUES.get(self.kind, {}))
+        if self.kind == "q" and self.cost_mode == "skip_reward":
+            # one step per decision: no step goes unobserved, so no intrinsic reward exists
+            # for Q to learn or not
+            values["cost_in_q"] = False
         values["gamma"] = self.gamma if self.gamma is not None else float(gamma)
         values["alpha"] = self.alpha if self.alpha is not None else float(alpha)
         values["epsilon"] = self.epsilon or epsilon or EpsilonSpec()
@@ -206,12 +210,32 @@ class AgentSpec(Strict):
             obs_cost=float(a.obs_cost),
         )
 
+    def objective(self) -> dict[str, Any]:
+        """What this agent's learned values estimate, as ``sensecost.solve`` arguments:
+        ``k_max``, ``cost``, ``cost_mode`` and ``gamma`` (the horizon is the env's).
+
+        - skip and temporl: the skip table J learns the total reward of its macro-steps,
+          so the objective is the total return over macros with k <= k_max;
+        - q: one step per decision; Q learns the total reward only with ``cost_in_q``
+          (under ``skip_reward`` a one-step agent earns no intrinsic reward either way);
+        - fixed and amrl: their extrinsic return (the solver has no fixed-k or
+          measure-or-not agent), so the limit is the one-step extrinsic optimum.
+        """
+        a = self if self.is_resolved else self.resolve()
+        if a.kind in ("skip", "temporl"):
+            return {"k_max": a.k_max, "cost": a.cost, "cost_mode": a.cost_mode, "gamma": a.gamma}
+        cost = a.cost if a.kind == "q" and a.cost_in_q else 0.0
+        return {"k_max": 1, "cost": cost, "cost_mode": a.cost_mode, "gamma": a.gamma}
+
     def settings(self) -> dict[str, Any]:
-        """The resolved agent as flat columns (``epsilon.start`` and so on) for tables."""
+        """The resolved agent as flat columns (``epsilon.start`` and so on) for tables;
+        fields that do not apply to its kind are None."""
         a = self if self.is_resolved else self.resolve()
         out = {}
         for name, value in a.model_dump(mode="json").items():
-            if isinstance(value, dict):
+            if a.kind not in FIELD_KINDS.get(name, (a.kind,)):
+                out[name] = None
+            elif isinstance(value, dict):
                 out.update({f"{name}.{k}": v for k, v in value.items()})
             else:
                 out[name] = value

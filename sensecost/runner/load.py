@@ -27,6 +27,7 @@ from sensecost.runner.spec import (
     EpsilonSpec,
     EvalSpec,
     RandomFamilySpec,
+    ReportSpec,
     Spec,
 )
 
@@ -72,6 +73,7 @@ _MODELS_BY_FIELD: dict[str, type[BaseModel]] = {
     "epsilon": EpsilonSpec,
     "eval": EvalSpec,
     "random": RandomFamilySpec,
+    "report": ReportSpec,
 }
 
 

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 from yaml.constructor import ConstructorError
 from yaml.events import AliasEvent, CollectionStartEvent, ScalarEvent
-from yaml.nodes import MappingNode, Node, ScalarNode
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 MAX_FILE_BYTES = 1024 * 1024
 """Largest spec file read (1 MiB). A spec is a few kB; PyYAML (pure Python) takes up to
@@ -255,7 +255,8 @@ def _decode(path: Path, raw: bytes) -> str:
 
     if len(raw) > MAX_FILE_BYTES:
         raise YAMLInputError(
-            f"{path}: the file is larger than {MAX_FILE_BYTES:,} bytes (1 MiB), the limit for "
+            f"{path}: the file is larger than {MAX_FILE_BYTES:,} bytes "
+            f"({MAX_FILE_BYTES / 2**20:g} MiB), the limit for "
             "a spec file; a spec is a short YAML text file"
         )
     for bom, name in [
@@ -335,8 +336,7 @@ def load_yaml_file(path: str | Path) -> tuple[dict, MappingNode]:
     Raises:
         YAMLInputError: the file is missing, too large, not UTF-8 text, not valid YAML,
             over a limit (``MAX_DEPTH``, ``MAX_NODES``, ``MAX_TEXT_CHARS``), has duplicate
-            or complex keys or non-text top-level keys,
-            or is not a mapping.
+            or complex keys or non-text top-level keys, or is not a mapping.
     """
     path = Path(path)
     text = _decode(path, _read_bytes(path))
@@ -346,7 +346,7 @@ def load_yaml_file(path: str | Path) -> tuple[dict, MappingNode]:
         if node is None:
             raise _Problem(None, f"the file has no YAML document (it is empty); {_SPEC_IS}")
         if not isinstance(node, MappingNode):
-            got = {"SequenceNode": "a list"}.get(type(node).__name__, "a single value")
+            got = "a list" if isinstance(node, SequenceNode) else "a single value"
             raise _Problem(node.start_mark, f"{_SPEC_IS}, but this document is {got}")
         data = loader.construct_document(node)
         if not isinstance(data, dict):
