@@ -219,7 +219,9 @@ def _sub_sequence_updates(p, Q, J, a, n, k, done, buf_s, buf_r, c_obs, c_skip):
 
 
 @njit(cache=True, nogil=True)
-def _skip_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits):
+def _skip_episodes(
+    mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited
+):
     """Episodes of the skip family (q, skip, fixed, temporl); see ``_episodes``.
 
     Scratch: ``si`` (K + 1,) int64 holds the states of a macro-step, ``sf`` (K,) float64
@@ -257,10 +259,11 @@ def _skip_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_r
     for e in range(epsilons.shape[0]):
         eps = epsilons[e]
         record = e < n_recorded
+        count = e < n_visited
         s = starts[0]
         if starts.shape[0] > 1:
             s = starts[_sample(start_cum, _random(rng))]
-        if record:
+        if count:
             visits[s] += 1
         t = 0
         ext = 0.0
@@ -310,7 +313,7 @@ def _skip_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_r
                     ext += r
                     tot += r + r_int
                     t += 1
-                    if record:
+                    if count:
                         visits[s1] += 1
                 r_q = r + r_int if cost_in_q else r
                 if macro:
@@ -390,7 +393,9 @@ def _count(J, pred, row, s1):
 
 
 @njit(cache=True, nogil=True)
-def _amrl_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits):
+def _amrl_episodes(
+    mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited
+):
     """AMRL-Q episodes (Bellinger et al., 2021); see ``_episodes`` and ``docs/amrl.md``.
 
     At every step the agent picks an augmented action c = 2a + m from ``Q[b]`` (S, 2A),
@@ -415,10 +420,11 @@ def _amrl_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_r
     for e in range(epsilons.shape[0]):
         eps = epsilons[e]
         record = e < n_recorded
+        count = e < n_visited
         s = starts[0]  # the true state
         if starts.shape[0] > 1:
             s = starts[_sample(start_cum, _random(rng))]
-        if record:
+        if count:
             visits[s] += 1
         b = s  # the believed state: the start is observed for free
         known = True  # b is the true state (it was measured, or it is the start)
@@ -442,8 +448,9 @@ def _amrl_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_r
             term = term_of[s, a, i]
             ext += r
             t += 1
-            if record:
+            if count:
                 visits[s1] += 1
+            if record:
                 records[n_rec, 0] = e
                 records[n_rec, 1] = b
                 records[n_rec, 2] = a
@@ -481,7 +488,9 @@ def _amrl_episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_r
 
 
 @njit(cache=True, nogil=True)
-def _episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits):
+def _episodes(
+    mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited
+):
     """Run ``len(epsilons)`` episodes of any kind; learn in place on Q and J if ``learn``.
 
     ``epsilons`` (n,) float64: the exploration rate of each episode. With ``learn`` false
@@ -489,15 +498,16 @@ def _episodes(mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_record
     kind's scratch arrays (``params.scratch_sizes``). ``out``: six (n,) arrays (extrinsic
     return, total return, env steps, decisions, outcome, observations). The first
     ``n_recorded`` episodes append each decision to ``records`` (R, 5) int64 as
-    (episode, state, action, k, steps executed) and count every state they occupy (the
-    start and after every step) in ``visits`` (S,) int64. Returns the records written.
+    (episode, state, action, k, steps executed), and the first ``n_visited`` count every
+    state they occupy (the start and after every step) in ``visits`` (S,) int64. Returns
+    the records written.
     """
     if p.kind == AMRL:
         return _amrl_episodes(
-            mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits
+            mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited
         )
     return _skip_episodes(
-        mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits
+        mdp, p, Q, J, si, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited
     )
 
 
@@ -518,12 +528,27 @@ def evaluate(mdp, p, Q, J, si, sf, rng, n_episodes, n_recorded, out, records, vi
     """
     _prepare(p, J, si)
     greedy = np.zeros(n_episodes)
-    return _episodes(mdp, p, Q, J, si, sf, greedy, False, rng, out, records, n_recorded, visits)
+    return _episodes(
+        mdp, p, Q, J, si, sf, greedy, False, rng, out, records, n_recorded, visits, n_recorded
+    )
 
 
 @njit(cache=True, nogil=True)
 def train(
-    mdp, p, Q, J, si, sf, epsilons, train_rng, eval_rng, eval_every, eval_episodes, out, eval_out
+    mdp,
+    p,
+    Q,
+    J,
+    si,
+    sf,
+    epsilons,
+    train_rng,
+    eval_rng,
+    eval_every,
+    eval_episodes,
+    out,
+    eval_out,
+    visits,
 ):
     """Train for ``len(epsilons)`` episodes, evaluating greedily every ``eval_every``.
 
@@ -532,8 +557,9 @@ def train(
     of the same metrics at each evaluation point, where the points are after every
     ``eval_every``-th episode and after the last one. Training draws only from
     ``train_rng`` and evaluation only from ``eval_rng`` ((4,) uint64 SFC64 states), so
-    evaluation never changes what is learned. Episodes run in batches between
-    evaluation points, so per-episode bookkeeping is a few array writes.
+    evaluation never changes what is learned. ``visits`` (S,) int64 counts every state
+    occupied in training (the starts and after every step). Episodes run in batches
+    between evaluation points, so per-episode bookkeeping is a few array writes.
     """
     n_episodes = epsilons.shape[0]
     _prepare(p, J, si)
@@ -567,7 +593,8 @@ def train(
             batch,
             no_records,
             0,
-            no_visits,
+            visits,
+            stop - start,
         )
         if eval_every > 0:
             row = (
@@ -578,6 +605,8 @@ def train(
                 e_outcome[point],
                 e_obs[point],
             )
-            _episodes(mdp, p, Q, J, si, sf, greedy, False, eval_rng, row, no_records, 0, no_visits)
+            _episodes(
+                mdp, p, Q, J, si, sf, greedy, False, eval_rng, row, no_records, 0, no_visits, 0
+            )
             point += 1
         start = stop

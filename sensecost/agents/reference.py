@@ -108,10 +108,12 @@ def choose_k(p: KernelParams, J, s: int, a: int, n_actions: int, eps, rng) -> in
 
 
 def skip_train_episode(mdp: ListMDP, p: KernelParams, Q, J, eps: float, rng):
-    """One learning episode of the skip family, updating the list tables Q and J."""
+    """One learning episode of the skip family, updating the list tables Q and J.
+    Returns (six metrics, [], the states occupied)."""
     n_actions = len(Q[0])
     c_obs, c_skip = intrinsic_rewards(p)
     s = start_state(mdp, rng)
+    visited = [s]
     t, ext, tot, decisions, outcome = 0, 0.0, 0.0, 0, TRUNCATED
     while t < p.max_steps and outcome == TRUNCATED:
         a = pick(Q[s], eps, p.tie_random, rng)
@@ -127,6 +129,7 @@ def skip_train_episode(mdp: ListMDP, p: KernelParams, Q, J, eps: float, rng):
             ext += r
             tot += r + r_int
             t += 1
+            visited.append(s1)
             steps = [(s, r, r_int, s1, term)]
             if term != CONTINUE:
                 done = True
@@ -175,7 +178,7 @@ def skip_train_episode(mdp: ListMDP, p: KernelParams, Q, J, eps: float, rng):
                             target = sub + sub_disc * skip_value(p, Q, J, states[last + 1])
                         row = J[states[i] * n_actions + a]
                         row[last - i] += p.alpha * (target - row[last - i])
-    return (ext, tot, t, decisions, outcome, decisions), [], []
+    return (ext, tot, t, decisions, outcome, decisions), [], visited
 
 
 def skip_greedy_episode(mdp: ListMDP, p: KernelParams, Q, J, rng):
@@ -265,18 +268,33 @@ def episode(mdp: ListMDP, p: KernelParams, Q, J, eps, rng):
 
 
 def train(
-    kmdp, p, Q, J, si, sf, epsilons, train_rng, eval_rng, eval_every, eval_episodes, out, eval_out
+    kmdp,
+    p,
+    Q,
+    J,
+    si,
+    sf,
+    epsilons,
+    train_rng,
+    eval_rng,
+    eval_every,
+    eval_episodes,
+    out,
+    eval_out,
+    visits,
 ):
     """Same contract as ``kernels.train``, with numpy Generators (SFC64) for the streams;
-    Q and J (numpy) are updated in place, the scratch arrays are not needed."""
+    Q, J and ``visits`` (numpy) are updated in place, the scratch arrays are not needed."""
     mdp = ListMDP(kmdp)
     q, j = Q.tolist(), J.tolist()
     n_episodes = len(epsilons)
     point = 0
     for e, eps in enumerate(epsilons.tolist()):
-        metrics, _, _ = episode(mdp, p, q, j, eps, train_rng)
+        metrics, _, visited = episode(mdp, p, q, j, eps, train_rng)
         for arr, value in zip(out, metrics, strict=True):
             arr[e] = value
+        for s in visited:
+            visits[s] += 1
         if eval_every > 0 and ((e + 1) % eval_every == 0 or e + 1 == n_episodes):
             for i in range(eval_episodes):
                 metrics, _, _ = episode(mdp, p, q, j, None, eval_rng)

@@ -64,6 +64,7 @@ class RunResult:
         records: (R, 5) int64 decisions of the first recorded final episodes:
             (episode, state, action, k, steps executed).
         visits: (S,) int64 state visit counts over those recorded episodes.
+        train_visits: (S,) int64 state visit counts over every training episode.
         tables: the learned tables by name (``params.table_shapes``): ``q`` always,
             ``skip`` for the skip agents, ``counts`` for AMRL.
         kernel_seconds: wall time spent inside the kernels.
@@ -75,6 +76,7 @@ class RunResult:
     final: Episodes
     records: np.ndarray
     visits: np.ndarray
+    train_visits: np.ndarray
     tables: dict[str, np.ndarray]
     kernel_seconds: float = 0.0
 
@@ -93,6 +95,7 @@ class RunResult:
         arrays["eval_after"] = self.eval_after
         arrays["records"] = self.records
         arrays["visits"] = self.visits
+        arrays["train_visits"] = self.train_visits
         for name, table in self.tables.items():
             arrays[f"tables.{name}"] = table
         return arrays
@@ -112,6 +115,7 @@ class RunResult:
             eval_after=arrays["eval_after"],
             records=arrays["records"],
             visits=arrays["visits"],
+            train_visits=arrays["train_visits"],
             tables=tables,
             kernel_seconds=kernel_seconds,
         )
@@ -177,6 +181,7 @@ def train_agent(
     n_recorded = min(trajectory_episodes, final_episodes)
     records = np.zeros((n_recorded * params.max_steps, 5), dtype=np.int64)
     visits = np.zeros(n_states, dtype=np.int64)
+    train_visits = np.zeros(n_states, dtype=np.int64)
     t0 = time.perf_counter()
     backend.train(
         kmdp,
@@ -192,6 +197,7 @@ def train_agent(
         eval_episodes,
         train_out.arrays(),
         eval_out.arrays(),
+        train_visits,
     )
     n_rec = backend.evaluate(
         kmdp,
@@ -215,6 +221,7 @@ def train_agent(
         final=final,
         records=records[:n_rec].copy(),
         visits=visits,
+        train_visits=train_visits,
         tables=tables,
         kernel_seconds=seconds,
     )

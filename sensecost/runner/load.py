@@ -292,9 +292,23 @@ def parse_assignments(items: list[str], *, lists: bool = False) -> dict[str, Any
     return out
 
 
+def _short_names(paths: list[str]) -> list[str]:
+    """The shortest dotted suffix of each path that no other path shares (``*`` parts
+    dropped): ``agents.*.cost_mode`` -> ``cost_mode``, ``agents.q.cost_in_q`` and
+    ``agents.ours.cost_in_q`` -> ``q.cost_in_q`` and ``ours.cost_in_q``."""
+    parts = [[x for x in p.split(".") if x != "*"] for p in paths]
+    names = []
+    for i, mine in enumerate(parts):
+        for n in range(1, len(mine) + 1):
+            name = ".".join(mine[-n:])
+            if all(".".join(other[-n:]) != name for j, other in enumerate(parts) if j != i):
+                break
+        names.append(name)
+    return names
+
+
 def _point_label(values: dict[str, Any]) -> str:
-    last = [p.split(".")[-1] for p in values]
-    keys = last if len(set(last)) == len(last) else list(values)
+    keys = _short_names(list(values))
     return ",".join(f"{k}={v}" for k, v in zip(keys, values.values(), strict=True))
 
 
