@@ -1,6 +1,7 @@
 # Why the thesis' numbers come out as they do: the eight thesis maps and both agents,
-# varying one factor at a time from the thesis defaults (DESIGN section 4), plus the
-# settings of TempoRL's public tabular code, which the thesis' setup follows.
+# varying one factor at a time from the thesis defaults
+# (docs/design.md#agents-and-update-rules), plus the settings of TempoRL's public tabular
+# code, which the thesis' setup follows.
 name: ablations
 description: One factor at a time from the thesis defaults, to explain Tables 4.1 and 4.2
 episodes: 10000
@@ -25,3 +26,8 @@ variants:
   legacy: {agents.*.legacy_terminal_updates: true}
   alpha0.5-legacy: {alpha: 0.5, agents.*.legacy_terminal_updates: true}
   temporl-code: {alpha: 0.5, gamma: 0.99, agents.*.legacy_terminal_updates: true}
+report:
+  title: "Why the numbers differ: one factor at a time"
+  order: 5
+  thesis_table: ["4.1", "4.2"]
+  claims: [faster-than-q, fewer-decisions, zero-immediately, stochastic-zigzag-fail]

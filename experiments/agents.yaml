@@ -24,3 +24,7 @@ agents:
 variants:
   thesis: {}
   gamma0.99: {gamma: 0.99}
+report:
+  title: "All agents on the thesis' maps"
+  order: 6
+  claims: [faster-than-q, fewer-decisions]

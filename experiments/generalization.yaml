@@ -22,3 +22,7 @@ agents:
   temporl: {kind: temporl, k_max: 7}
   fixed3:  {kind: fixed, k: 3}
   amrl:    {kind: amrl, obs_cost: 0.01}
+report:
+  title: "Random maps"
+  order: 9
+  claims: [faster-than-q, fewer-decisions]

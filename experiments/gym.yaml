@@ -20,3 +20,7 @@ agents:
   ours:    {kind: skip, k_max: 7, cost: 0.01}
   temporl: {kind: temporl, k_max: 7}
   amrl:    {kind: amrl, obs_cost: 0.01}
+report:
+  title: "Gymnasium's toy-text envs"
+  order: 8
+  claims: [faster-than-q, fewer-decisions]

@@ -35,3 +35,14 @@ sweep:
   alpha: [0.1, 0.5]
   agents.*.legacy_terminal_updates: [false, true]
   gamma: [1.0, 0.99]
+report:
+  title: "Which reading did the thesis run? The readings of the sensing cost, ranked"
+  order: 5
+  thesis_table: ["4.1", "4.2"]
+  claims: [zero-immediately, stochastic-zigzag-fail, fig4.3b-trajectory, fig4.3c-stochastic,
+           fig4.5-steps]
+  rank:
+    top: 3
+    confirm: [cliff, zigzag, cliff2_cost, cliff2_kmax]
+    explain: [zigzag2/ours/success, zigzag2/q/success, cliff1/q/success,
+              cliff1-stochastic/ours/success]

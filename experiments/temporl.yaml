@@ -20,3 +20,6 @@ variants:
   linear: {}
   log: {epsilon: {start: 1.0, end: 0.0, decay: log}}
   const: {epsilon: {start: 0.1, end: 0.1, decay: const}}
+report:
+  title: "TempoRL's setting"
+  order: 7

@@ -15,3 +15,19 @@ from sensecost.version import kernel_version  # noqa: E402
 KERNEL_VERSION = kernel_version()
 
 import sensecost.envs.gym  # noqa: E402,F401  (registers sensecost/<name>-v0)
+
+#: The Python API (docs/api.md), imported on first use: ``sensecost.run_spec``,
+#: ``sensecost.load``, ``sensecost.compare``, ``sensecost.Results``.
+_API = ("run_spec", "load", "compare", "Results", "Comparison", "RunsFailed", "SpecError")
+
+
+def __getattr__(name: str):
+    if name in _API:
+        import sensecost.api
+
+        return getattr(sensecost.api, name)
+    raise AttributeError(f"module 'sensecost' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_API])

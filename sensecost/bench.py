@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -56,6 +57,7 @@ def _train_once(backend, kmdp, params, n_states, n_actions, episodes, seed) -> t
         0,
         out.arrays(),
         no_eval.arrays(),
+        np.zeros(n_states, dtype=np.int64),  # training visits
     )
     return time.perf_counter() - t0, int(out.steps.sum())
 
@@ -118,3 +120,72 @@ def run_bench(
             row["speedup"] = ref_seconds / seconds
         figures["agents"][name] = row
     return figures
+
+
+#: The spec ``bench --pipeline`` runs by default: the thesis' cliff experiment.
+PIPELINE_SPEC = "experiments/cliff.yaml"
+
+
+def run_pipeline_bench(
+    spec: str | Path = PIPELINE_SPEC,
+    jobs: int | None = None,
+    backend: str = "processes",
+    tidy: bool = True,
+) -> dict:
+    """Run ``spec`` from an empty cache (a temporary folder) as ``sensecost run`` does, and
+    compare its wall time with the kernel bound.
+
+    Keys: ``spec``, ``backend``, ``runs`` (computed), ``jobs`` (workers started),
+    ``cores``, ``plan_seconds`` (reading and validating the spec, building the runs),
+    ``startup_seconds`` (loading the kernels and starting the workers),
+    ``execute_seconds`` (from the start of the run until the last run was stored),
+    ``outputs_seconds`` (manifest and tidy tables after that), ``wall_seconds`` (all of
+    these), ``kernel_seconds`` (summed over the runs: time inside the kernels),
+    ``kernel_bound_seconds`` (``kernel_seconds / jobs``: the wall time of perfectly
+    parallel kernels and nothing else), ``ratio`` (``wall_seconds`` over the bound) and
+    ``execute_ratio`` (``execute_seconds`` over the bound).
+    """
+    import os
+    import tempfile
+
+    from sensecost.runner import plan, run_plan
+
+    with tempfile.TemporaryDirectory(prefix="sensecost-bench-") as tmp:
+        t0 = time.perf_counter()
+        p = plan(spec, out=Path(tmp) / "out")
+        p.tasks  # noqa: B018 (built here, as `sensecost run` does before running)
+        t1 = time.perf_counter()
+        last = [t1]
+        result = run_plan(
+            p,
+            cache=Path(tmp) / "cache",
+            jobs=jobs,
+            backend=backend,
+            tidy=tidy,
+            on_progress=lambda _: last.__setitem__(0, time.perf_counter()),
+        )
+        t2 = time.perf_counter()
+    report = result.report
+    computed = [o for o in report.outcomes if o.status in ("computed", "recomputed-corrupt")]
+    failed = len(report.failed)
+    if failed or result.output_error:
+        raise RuntimeError(f"the pipeline benchmark failed: {failed} run(s) failed")
+    kernel = sum(o.kernel_seconds for o in computed)
+    workers = max(1, report.workers)
+    bound = kernel / workers
+    return {
+        "spec": str(spec),
+        "backend": backend,
+        "runs": len(computed),
+        "jobs": workers,
+        "cores": os.cpu_count(),
+        "plan_seconds": t1 - t0,
+        "startup_seconds": report.startup_seconds,
+        "execute_seconds": last[0] - t1,
+        "outputs_seconds": t2 - last[0],
+        "wall_seconds": t2 - t0,
+        "kernel_seconds": kernel,
+        "kernel_bound_seconds": bound,
+        "ratio": (t2 - t0) / bound if bound else float("nan"),
+        "execute_ratio": (last[0] - t1) / bound if bound else float("nan"),
+    }

@@ -20,11 +20,84 @@ app = typer.Typer(
     help="Reinforcement learning in the presence of sensing costs: thesis experiments, "
     "exact solutions and benchmarks.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
 )
 console = Console()
 err_console = Console(stderr=True)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from sensecost import KERNEL_VERSION, __version__
+
+        print(f"sensecost {__version__} (kernel {KERNEL_VERSION})")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="Print the version (and the kernel version of the cache keys) and exit.",
+        ),
+    ] = False,
+) -> None:
+    """Reinforcement learning in the presence of sensing costs: thesis experiments,
+    exact solutions and benchmarks."""
+
+
+def fitted(table: Table, ids: tuple[str, ...] = ()) -> Table:
+    """``table`` made to fit the terminal without cutting anything.
+
+    Every column folds what it cannot wrap (never an ellipsis). The ``ids`` columns
+    (what users type: env ids, labels) keep each value on one line while the table can
+    fit that way: they get their full width, the other columns share the rest, each at
+    least its longest word; when that is too wide, the outer border and then the cell
+    padding go first. Only on a terminal too narrow even then do ids fold too.
+    """
+    from rich.measure import Measurement
+
+    columns = table.columns
+    for column in columns:
+        column.overflow = "fold"
+        column.no_wrap = False
+    if not columns:
+        return table
+    options = console.options
+    lows, highs = [], []
+    for column in columns:
+        header = Measurement.get(console, options, column.header)
+        cells = [Measurement.get(console, options, c) for c in column.cells]
+        is_id = str(column.header) in ids
+        lows.append(max([header.minimum] + [m.maximum if is_id else m.minimum for m in cells]))
+        highs.append(max([header.maximum] + [m.maximum for m in cells]))
+    n = len(columns)
+    _, right, _, left = table.padding
+    for show_edge, pad in ((table.show_edge, left + right), (False, left + right), (False, 0)):
+        room = console.width - ((n + 1) if show_edge else (n - 1)) - n * pad
+        if sum(highs) <= room and show_edge == table.show_edge:
+            return table  # fits as it is
+        if sum(lows) <= room:
+            break
+    else:
+        return table  # too narrow to keep ids whole: rich folds every column
+    table.show_edge = show_edge
+    if pad == 0:
+        table.padding = (0, 0, 0, 0)
+    widths = list(lows)
+    spare = room - sum(lows)
+    wants = [h - lo for h, lo in zip(highs, lows, strict=True)]
+    total = sum(wants)
+    for i, want in enumerate(wants):
+        widths[i] += min(want, spare * want // total) if total else 0
+    for column, w in zip(columns, widths, strict=True):
+        column.width = max(w, 1)
+    return table
 
 
 def fail(message: str) -> typer.Exit:
@@ -47,24 +120,154 @@ def envs() -> None:
     """List the named maps."""
     from sensecost.envs.maps import NAMED_MAPS
 
-    table = Table("name", "size", "stochastic cells", "slip", "gymnasium id")
+    table = Table("name", "size", "~ cells", "slip", "gymnasium id")
     for name, grid in NAMED_MAPS.items():
         stoch = len(grid.cells("~"))
         slip = f"{grid.slip:g}" if stoch else "-"
         table.add_row(name, f"{grid.height}x{grid.width}", str(stoch), slip, f"sensecost/{name}-v0")
-    console.print(table)
+    console.print(fitted(table, ids=("name", "gymnasium id")))
     console.print(
-        "Also: inline maps in a spec, and Gymnasium ids with a P table "
-        "(FrozenLake-v1, CliffWalking-v1, Taxi-v4)."
+        "~ cells: stochastic cells. Every map is also sensecost/<name>-sensing-v0, wrapped "
+        "in SensingCost. Also: inline maps and random maps in a spec (sensecost show SPEC "
+        "--env NAME), and Gymnasium ids with a P table (FrozenLake-v1, CliffWalking-v1, "
+        "Taxi-v4).",
+        highlight=False,
     )
 
 
+def complete_spec(incomplete: str) -> list[str]:
+    """Shell completion of a spec argument: bare names of the specs in experiments/ and
+    of the shipped examples, or YAML files when a path is being typed."""
+    from sensecost.runner.examples import EXPERIMENTS, example_names
+
+    if "/" in incomplete or incomplete.startswith("."):
+        return sorted(
+            str(p)
+            for p in Path().glob(f"{incomplete}*")
+            if p.suffix in (".yaml", ".yml") or p.is_dir()
+        )
+    names = set(example_names())
+    if EXPERIMENTS.is_dir():
+        names |= {p.stem for p in EXPERIMENTS.glob("*.yaml")}
+    names |= {p.name for p in Path().glob("*.yaml")}
+    return sorted(n for n in names if n.startswith(incomplete))
+
+
+def complete_target(incomplete: str) -> list[str]:
+    """Shell completion of show/solve: named maps, then spec names."""
+    from sensecost.envs.maps import NAMED_MAPS
+
+    maps = [n for n in NAMED_MAPS if n.startswith(incomplete)]
+    return maps + [n for n in complete_spec(incomplete) if n not in maps]
+
+
+TargetArg = Annotated[
+    str,
+    typer.Argument(
+        help="A named map, random map id or Gymnasium id; or a spec (a YAML file or a bare "
+        "name such as cliff) with --env naming one of its envs.",
+        show_default=False,
+        autocompletion=complete_target,
+    ),
+]
+EnvOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--env",
+        help="With a spec: the env, by label, name, id or position (0, 1, ...); needed when "
+        "the spec has more than one.",
+    ),
+]
+PointOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--point", help="With a spec that has a sweep or variants: the point (default: the first)."
+    ),
+]
+
+
+def _is_spec_file(target: str) -> bool:
+    return target.endswith((".yaml", ".yml")) or Path(target).is_file()
+
+
+def _target(target: str, env: str | None, point: str | None):
+    """``(mdp, title, env_spec, spec)`` of a show/solve target: an env by name, or an env
+    of a spec (``env_spec`` and ``spec`` are None for the former)."""
+    from sensecost.envs import UnknownEnvError
+
+    if env is None and point is None and not _is_spec_file(target):
+        try:
+            from sensecost.envs import load_env
+
+            return load_env(target), target, None, None
+        except UnknownEnvError as exc:
+            from sensecost.runner import SpecError
+            from sensecost.runner.examples import find_spec
+
+            try:
+                find_spec(target)  # not an env, but a spec by its bare name
+            except SpecError:
+                raise fail(str(exc)) from None
+        except ValueError as exc:
+            raise fail(str(exc)) from None
+    return _spec_env(target, env, point)
+
+
+def _spec_env(target: str, env: str | None, point: str | None):
+    from sensecost.runner import SpecError, load_spec
+    from sensecost.runner.examples import find_spec
+
+    try:
+        path = find_spec(target)
+        points = load_spec(path)
+    except SpecError as exc:
+        raise fail(str(exc)) from None
+    labels = [p.label for p in points]
+    if point is not None and point not in labels:
+        raise fail(f"{path}: no point {point!r}; points: {', '.join(labels)}")
+    chosen = points[labels.index(point)] if point is not None else points[0]
+    spec = chosen.spec
+    envs = spec.resolved_envs()
+    known = ", ".join(e.label for e in envs[:12]) + (", ..." if len(envs) > 12 else "")
+    if env is None:
+        if len(envs) != 1:
+            raise fail(f"{path}: defines {len(envs)} envs; choose one with --env ({known})")
+        hits = envs
+    elif env.isdigit() and int(env) < len(envs):
+        hits = [envs[int(env)]]
+    else:
+        hits = [e for e in envs if env == e.label] or [e for e in envs if env in (e.name, e.id)]
+    if not hits:
+        raise fail(f"{path}: no env {env!r}; envs: {known} (or a position 0..{len(envs) - 1})")
+    if len(hits) > 1:
+        shown = ", ".join(e.label for e in hits)
+        raise fail(f"{path}: {env!r} names {len(hits)} envs ({shown}); use a label")
+    chosen_env = hits[0]
+    where = f"{path}" + (f", point {chosen.label}" if len(points) > 1 else "")
+    try:
+        mdp = chosen_env.mdp()
+    except ValueError as exc:
+        raise fail(f"{path}: env {chosen_env.label!r}: {exc}") from None
+    return mdp, f"{chosen_env.label} ({where})", chosen_env, spec
+
+
 @app.command()
-def show(env: Annotated[str, typer.Argument(help="A named map or Gymnasium id.")]) -> None:
-    """Draw a map in text; stochastic cells are marked ``~`` (blue in a terminal)."""
-    mdp = _load(env)
+def show(target: TargetArg, env: EnvOpt = None, point: PointOpt = None) -> None:
+    """Draw a map in text; stochastic cells are marked ``~`` (blue in a terminal).
+
+    Any env a spec defines can be drawn: ``sensecost show SPEC --env NAME`` (inline
+    maps, random maps, Gymnasium envs, with the spec's slip).
+    """
+    mdp, title, env_spec, _ = _target(target, env, point)
+    facts = [] if mdp.grid is not None else [f"{mdp.n_states} states, {mdp.n_actions} actions"]
+    if env_spec is not None:
+        facts.append(f"max_steps {env_spec.max_steps}")
+        if env_spec.is_grid:
+            facts.append(f"slip {env_spec.slip:g}")
+    if facts:
+        no_grid = " (no grid)" if mdp.grid is None else ""
+        console.print(f"{title}: {', '.join(facts)}{no_grid}", highlight=False)
     if mdp.grid is None:
-        console.print(f"{env}: {mdp.n_states} states, {mdp.n_actions} actions (no grid)")
         return
     w = len(mdp.grid[0])
     styles = {"P": "bold white on black", "G": "bold green", "S": "bold yellow", "#": "dim"}
@@ -79,50 +282,124 @@ def show(env: Annotated[str, typer.Argument(help="A named map or Gymnasium id.")
     console.print("S start, G goal, P pit, . free, ~ stochastic, # wall", style="dim")
 
 
+#: solve's settings without a spec agent (the thesis' k_max and gamma, the project's c).
+SOLVE_DEFAULTS = {"k_max": 7, "cost": 0.01, "cost_mode": "skip_reward", "gamma": 1.0}
+
+
+def _check_solve_limits(mdp, *, k_max: int, cost: float, gamma: float, horizon: int) -> None:
+    """Exit 2 before solving when the numbers are out of range or the work (states x
+    actions x k_max x horizon) exceeds ``limits.MAX_SOLVE_WORK`` (docs/limits.md)."""
+    import math
+
+    from sensecost import limits
+    from sensecost.agents.spec import MAX_K
+
+    if not math.isfinite(cost) or not math.isfinite(gamma):
+        raise fail(f"--cost and --gamma must be finite numbers, got cost {cost}, gamma {gamma}")
+    if k_max > MAX_K:
+        raise fail(f"--k-max {k_max}: the limit is {MAX_K} (docs/limits.md)")
+    if horizon > limits.MAX_STEPS:
+        raise fail(
+            f"--horizon {horizon:,}: the limit is {limits.MAX_STEPS:,} steps (docs/limits.md)"
+        )
+    work = mdp.n_states * mdp.n_actions * k_max * horizon
+    if work > limits.MAX_SOLVE_WORK:
+        raise fail(
+            f"this solution is {work:,} units of work (states {mdp.n_states} x actions "
+            f"{mdp.n_actions} x k_max {k_max} x horizon {horizon}); the limit is "
+            f"{limits.MAX_SOLVE_WORK:,} (docs/limits.md): lower --k-max or --horizon"
+        )
+
+
 @app.command()
 def solve(
-    env: Annotated[str, typer.Argument(help="A named map or Gymnasium id.")],
-    k_max: Annotated[int, typer.Option(min=1, help="Largest repetition count k.")] = 7,
+    target: TargetArg,
+    env: EnvOpt = None,
+    agent: Annotated[
+        str | None,
+        typer.Option(
+            "--agent",
+            help="With a spec: solve for this agent's objective (its k_max, cost, cost_mode "
+            "and gamma; AgentSpec.objective).",
+        ),
+    ] = None,
+    point: PointOpt = None,
+    k_max: Annotated[
+        int | None,
+        typer.Option(min=1, help="Largest repetition count k (default: the agent's, else 7)."),
+    ] = None,
     cost: Annotated[
-        float,
+        float | None,
         typer.Option(
             min=0.0,
             help="Sensing cost c >= 0: the reward of each unobserved step (skip_reward) or "
-            "the charge of each decision (observation_cost).",
+            "the charge of each decision (observation_cost). Default: the agent's, else 0.01.",
         ),
-    ] = 0.01,
-    gamma: Annotated[float, typer.Option(min=0.0, max=1.0, help="Discount factor.")] = 1.0,
-    horizon: Annotated[int, typer.Option(min=1, help="Time limit in env steps.")] = 100,
+    ] = None,
+    gamma: Annotated[
+        float | None,
+        typer.Option(
+            min=0.0, max=1.0, help="Discount factor (default: the agent's, the spec's, else 1)."
+        ),
+    ] = None,
+    horizon: Annotated[
+        int | None,
+        typer.Option(min=1, help="Time limit in env steps (default: the env's max_steps, 100)."),
+    ] = None,
     cost_mode: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--cost-mode",
             help="skip_reward (+c per unobserved step, thesis eq. 3.1) or observation_cost "
-            "(-c per decision).",
+            "(-c per decision). Default: the agent's, else skip_reward.",
         ),
-    ] = "skip_reward",
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Exact optimum by finite-horizon dynamic programming over macro-actions (a, k).
 
-    JSON keys are those of ``sensecost.solve.Solution.to_dict``.
+    With a spec (``sensecost solve SPEC --env NAME --agent NAME``) the horizon is the
+    env's max_steps and the objective the agent's; options given override them. JSON keys
+    are those of ``sensecost.solve.Solution.to_dict``.
     """
     from sensecost.solve import COST_MODES
     from sensecost.solve import solve as solve_mdp
 
-    if cost_mode not in COST_MODES:
-        raise fail(f"--cost-mode must be one of {', '.join(COST_MODES)}, got {cost_mode!r}")
-    solution = solve_mdp(
-        _load(env), k_max=k_max, cost=cost, gamma=gamma, horizon=horizon, cost_mode=cost_mode
-    )
+    if agent is None:
+        mdp, title, env_spec, spec = _target(target, env, point)
+    else:  # an agent belongs to a spec
+        mdp, title, env_spec, spec = _spec_env(target, env, point)
+    settings = dict(SOLVE_DEFAULTS)
+    if spec is not None:
+        settings["gamma"] = spec.gamma
+        if agent is not None:
+            agents = spec.resolved_agents()
+            if agent not in agents:
+                raise fail(f"{target}: no agent {agent!r}; agents: {', '.join(agents)}")
+            settings.update(agents[agent].objective())
+            title += f", agent {agent} ({agents[agent].kind})"
+    given = {"k_max": k_max, "cost": cost, "cost_mode": cost_mode, "gamma": gamma}
+    settings.update({k: v for k, v in given.items() if v is not None})
+    horizon = horizon or (env_spec.max_steps if env_spec is not None else 100)
+    if settings["cost_mode"] not in COST_MODES:
+        raise fail(
+            f"--cost-mode must be one of {', '.join(COST_MODES)}, got {settings['cost_mode']!r}"
+        )
+    k_max, cost, cost_mode, gamma = (settings[k] for k in ("k_max", "cost", "cost_mode", "gamma"))
+    _check_solve_limits(mdp, k_max=k_max, cost=cost, gamma=gamma, horizon=horizon)
+    try:
+        solution = solve_mdp(
+            mdp, k_max=k_max, cost=cost, gamma=gamma, horizon=horizon, cost_mode=cost_mode
+        )
+    except ValueError as exc:
+        raise fail(f"{target}: {exc}") from None
     figures = solution.to_dict()
     if as_json:
         print(json.dumps(figures))
         return
     from sensecost.envs.actions import ACTION_NAMES
 
-    mdp = _load(env)
-    title = f"{env}: k_max {k_max}, c {cost} ({cost_mode}), gamma {gamma}, horizon {horizon}"
+    title = f"{title}: k_max {k_max}, c {cost:g} ({cost_mode}), gamma {gamma:g}, horizon {horizon}"
     table = Table("figure", "value", title=title)
     for key, value in figures.items():
         if key == "fewest_decisions_plan" and value is not None:
@@ -136,7 +413,7 @@ def solve(
         elif isinstance(value, float):
             value = f"{value:.6g}"
         table.add_row(key, str(value))
-    console.print(table)
+    console.print(fitted(table, ids=("figure",)))
 
 
 @app.command()
@@ -145,16 +422,43 @@ def bench(
     episodes: Annotated[int, typer.Option(min=1)] = 10_000,
     seed: Annotated[int, typer.Option(min=0)] = 0,
     repeats: Annotated[int, typer.Option(min=1, help="Kernel timings; the best counts.")] = 3,
+    pipeline: Annotated[
+        bool,
+        typer.Option(
+            "--pipeline",
+            help="Also run a spec (--spec) from an empty temporary cache, as sensecost run "
+            "does, and compare its wall time with the summed kernel time over the jobs.",
+        ),
+    ] = False,
+    spec: Annotated[
+        Path, typer.Option(help="With --pipeline: the spec to run (a file or a bare name).")
+    ] = Path("experiments/cliff.yaml"),
+    jobs: JobsOpt = None,
+    backend: BackendOpt = "processes",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Time the kernels (q, skip, temporl, amrl) against their pure-Python twins.
+    """Time the kernels (q, skip, temporl, amrl) against their pure-Python twins; with
+    --pipeline, also the whole pipeline of a spec against its kernel bound.
 
-    JSON keys are documented in ``sensecost.bench.run_bench``.
+    JSON keys are documented in ``sensecost.bench.run_bench`` (and, under ``pipeline``,
+    ``sensecost.bench.run_pipeline_bench``).
     """
-    from sensecost.bench import run_bench
+    from sensecost.bench import run_bench, run_pipeline_bench
 
     _load(env)
+    if pipeline:
+        from sensecost.runner import SpecError
+        from sensecost.runner.examples import find_spec
+        from sensecost.runner.execute import check_backend
+
+        try:
+            path = find_spec(spec)
+            backend = check_backend(backend)
+        except (SpecError, ValueError) as exc:
+            raise fail(str(exc)) from None
     figures = run_bench(env=env, episodes=episodes, seed=seed, repeats=repeats)
+    if pipeline:
+        figures["pipeline"] = run_pipeline_bench(path, jobs=jobs, backend=backend)
     if as_json:
         print(json.dumps(figures))
         return
@@ -178,10 +482,37 @@ def bench(
             f"{row['reference_steps_per_second'] / 1e6:.2f} M",
             f"{row['speedup']:.0f}x",
         )
-    console.print(table)
+    console.print(fitted(table, ids=("agent",)))
     console.print(
         f"first kernel call (compilation or numba cache load): {figures['compile_seconds']:.2f} s",
         style="dim",
+    )
+    if pipeline:
+        _print_pipeline(figures["pipeline"])
+
+
+def _print_pipeline(f: dict) -> None:
+    table = Table(
+        "stage",
+        "seconds",
+        title=f"pipeline: {f['spec']} from an empty cache, {f['runs']} runs, "
+        f"{f['jobs']} {f['backend']} worker(s) on {f['cores']} cores",
+    )
+    for key, name in (
+        ("plan_seconds", "read, validate, build the runs"),
+        ("startup_seconds", "load the kernels, start the workers"),
+        ("execute_seconds", "until the last run is stored"),
+        ("outputs_seconds", "manifest and tidy tables"),
+        ("wall_seconds", "wall time"),
+        ("kernel_seconds", "inside the kernels (summed over runs)"),
+        ("kernel_bound_seconds", f"kernel bound (summed / {f['jobs']} jobs)"),
+    ):
+        table.add_row(name, f"{f[key]:.2f}")
+    console.print(fitted(table, ids=("stage",)))
+    console.print(
+        f"wall time / kernel bound: {f['ratio']:.2f}x "
+        f"(runs alone, without the outputs: {f['execute_ratio']:.2f}x)",
+        highlight=False,
     )
 
 
@@ -190,7 +521,14 @@ def bench(
 JobsOpt = Annotated[
     int | None, typer.Option("--jobs", "-j", min=1, help="Parallel runs (default: all cores).")
 ]
-BackendOpt = Annotated[str, typer.Option(help="loky (this machine) or dask (a Dask cluster).")]
+BackendOpt = Annotated[
+    str,
+    typer.Option(
+        help="processes (worker processes on this machine; a worker that dies costs only its "
+        "run), threads (threads of this process: no process start, no isolation) or dask "
+        "(a Dask cluster). loky is the former name of processes."
+    ),
+]
 SchedulerOpt = Annotated[
     str | None,
     typer.Option(help="Dask scheduler address; without it --backend dask starts a local cluster."),
@@ -204,34 +542,115 @@ DryOpt = Annotated[
     bool, typer.Option("--dry-run", help="Print the run matrix and cache state; run nothing.")
 ]
 TidyOpt = Annotated[
-    bool, typer.Option("--tidy/--no-tidy", help="Write the tidy runs.csv/evals.csv/final.csv.")
+    bool,
+    typer.Option(
+        "--tidy/--no-tidy",
+        help="Also write the per-episode data: episodes (one row per training episode) and "
+        "evals (one row per evaluation point).",
+    ),
+]
+TidyFormatOpt = Annotated[
+    str,
+    typer.Option("--tidy-format", help="Format of the per-episode data: parquet or csv."),
 ]
 
 
-def _plan(spec: Path, out: Path, episodes, seeds):
+OverridesArg = Annotated[
+    list[str] | None,
+    typer.Argument(
+        metavar="[KEY=VALUE]...",
+        help="Overrides by dotted field path, validated as the YAML is: gamma=0.9 "
+        "agents.ours.k_max=3 envs.cliff1-stochastic.slip=0.2 (an env by label, name, id, "
+        "position or *; an agent by label or *).",
+        show_default=False,
+    ),
+]
+SweepArg = Annotated[
+    list[str] | None,
+    typer.Argument(
+        metavar="[KEY=V1,V2,...]...",
+        help="Sweep axes by dotted field path (agents.ours.cost=0,0.01,0.05), added to the "
+        "spec's grid or replacing its axis of the same path; KEY=VALUE with one value is an "
+        "override.",
+        show_default=False,
+    ),
+]
+
+
+def _assignments(items, spec_file: Path, *, sweeping: bool):
+    """(overrides, sweep axes or None) of command-line ``KEY=VALUE`` items. In ``sweep``,
+    a comma-separated list is an axis; one value is an override, unless the spec sweeps
+    that path (then it is an axis of one value)."""
+    from sensecost.runner.load import parse_assignments, read_yaml
+
+    if not sweeping:
+        return parse_assignments(list(items or [])), None
+    parsed = parse_assignments(list(items or []), lists=True)
+    swept = set()
+    if parsed:
+        data = read_yaml(spec_file)[0]
+        grid = data.get("sweep") if isinstance(data, dict) else None
+        swept = set(grid) if isinstance(grid, dict) else set()
+    overrides = {k: v[0] for k, v in parsed.items() if len(v) == 1 and k not in swept}
+    axes = {k: v for k, v in parsed.items() if k not in overrides}
+    return overrides, axes or None
+
+
+def _plan(spec: Path, out: Path, episodes, seeds, items=None, *, sweeping: bool = False):
+    """The plan of ``spec`` (a path or bare name) with command-line overrides ``items``."""
     from sensecost.runner import SpecError, plan
+    from sensecost.runner.examples import find_spec
 
     try:
-        return plan(spec, out=out, episodes=episodes, seeds=seeds)
+        path = find_spec(spec)
+        overrides, axes = _assignments(items, path, sweeping=sweeping)
+        for key, value in (("episodes", episodes), ("seeds", seeds)):
+            if value is not None and key in overrides:
+                raise SpecError(f"{key} is given twice: --{key} {value} and {key}=...")
+        return plan(path, out=out, episodes=episodes, seeds=seeds, overrides=overrides, sweep=axes)
     except SpecError as exc:
-        raise fail(str(exc)) from None
+        message = str(exc)
+        if not sweeping and any("," in str(v) for v in (items or [])):
+            message += " (to sweep several values, use 'sensecost sweep SPEC KEY=V1,V2')"
+        raise fail(message) from None
+
+
+def _describe_overrides(overrides: dict) -> str:
+    return ", ".join(
+        f"{k}={json.dumps(v)}" if not isinstance(v, str) else f"{k}={v}"
+        for k, v in overrides.items()
+        if k != "sweep"
+    )
 
 
 def _print_matrix(p, cache: Path) -> None:
-    from sensecost.runner import cache_status
+    from sensecost.runner.session import cache_state
 
-    stored, total = cache_status(p, cache)
+    state = cache_state(p, cache)
     spec = p.points[0].spec
     console.print(f"[bold]{p.name}[/] ({p.spec_file})")
+    if p.overrides:
+        shown = _describe_overrides(p.overrides)
+        if shown:
+            console.print(f"  overrides: {shown}", highlight=False)
+        if p.overrides.get("sweep"):
+            axes = ", ".join(f"{k}={json.dumps(v)}" for k, v in p.overrides["sweep"].items())
+            console.print(f"  sweep axes from the command line: {axes}", highlight=False)
     if p.has_sweep:
         console.print(f"  sweep points: {', '.join(pt.label for pt in p.points)}")
     labels = [e.label for e in spec.envs]
     shown = ", ".join(labels[:8]) + (f", ... ({len(labels)} in all)" if len(labels) > 8 else "")
     console.print(f"  envs: {shown}")
     console.print(f"  agents: {', '.join(spec.agents)}")
+    corrupt = f", {state.corrupt} corrupt (recomputed)" if state.corrupt else ""
+    # without a cache nothing is checked and the runs are only counted, per point
+    shared = " over the points (shared runs counted per point)" if not state.distinct else ""
+    shared = shared if p.has_sweep else ""
     console.print(
         f"  seeds: {len(spec.seed_indices)}, episodes: {spec.episodes}, "
-        f"runs: {total} ({stored} cached, {total - stored} to compute)"
+        f"runs: {state.total}{shared} ({state.stored} cached{corrupt}, "
+        f"{state.total - state.stored} to compute)",
+        highlight=False,
     )
     console.print(f"  outputs: {p.out_dir}/   cache: {cache}/")
 
@@ -244,11 +663,11 @@ def _summary_table(summary, title: str) -> Table:
         "agent",
         "n_seeds",
         "ext_return",
-        "success_rate",
+        "success",
         "decisions",
         "steps",
     ]
-    heads = {"ext_return": "final return", "success_rate": "success", "n_seeds": "seeds"}
+    heads = {"ext_return": "final return", "n_seeds": "seeds"}
     for c in cols:
         table.add_column(
             heads.get(c, c), justify="right" if c not in ("point", "env", "agent") else "left"
@@ -262,7 +681,9 @@ def _summary_table(summary, title: str) -> Table:
     return table
 
 
-def _run_plans(plans, *, jobs, backend, scheduler, cache, force, tidy) -> None:
+def _run_plans(
+    plans, *, jobs, backend, scheduler, cache, force, tidy, tidy_format="parquet"
+) -> None:
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -273,14 +694,25 @@ def _run_plans(plans, *, jobs, backend, scheduler, cache, force, tidy) -> None:
     )
 
     from sensecost.runner import run_plan
+    from sensecost.runner.execute import check_backend
 
-    if backend not in ("loky", "dask"):
-        raise fail(f"--backend must be 'loky' or 'dask', got {backend!r}")
-    if scheduler and backend != "dask":
-        raise fail("--scheduler needs --backend dask")
+    try:  # a missing package or a bad scheduler address fails here, in seconds
+        backend = check_backend(backend, scheduler)
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+    from sensecost.runner.outputs import TIDY_FORMATS
+
+    if tidy_format not in TIDY_FORMATS:
+        raise fail(f"--tidy-format must be one of {', '.join(TIDY_FORMATS)}, got {tidy_format!r}")
     failures = 0
     interrupted = False
+    output_errors = []
+    from sensecost.runner.store import probe_writable
+
     for p in plans:
+        probe_writable(cache, "--cache")  # before anything is shown or computed
+        probe_writable(p.out_dir, "--out")
+        p.tasks  # noqa: B018 (built once, before the matrix is shown and the runs start)
         _print_matrix(p, cache)
         columns = (
             TextColumn("{task.description}"),
@@ -298,7 +730,8 @@ def _run_plans(plans, *, jobs, backend, scheduler, cache, force, tidy) -> None:
                 progress.advance(bar)
                 if outcome.status == "failed":
                     progress.console.print(
-                        f"[red]failed:[/] {outcome.task.label}: {outcome.error}", highlight=False
+                        f"[red]failed:[/] {escape(outcome.task.label)}: {escape(outcome.error)}",
+                        highlight=False,
                     )
 
             result = run_plan(
@@ -309,13 +742,24 @@ def _run_plans(plans, *, jobs, backend, scheduler, cache, force, tidy) -> None:
                 scheduler=scheduler,
                 force=force,
                 tidy=tidy,
+                tidy_format=tidy_format,
                 on_progress=advance,
             )
         report = result.report
+        if result.output_error:
+            output_errors.append(result.output_error)
+            err_console.print(
+                f"[bold red]error:[/] {escape(result.output_error)}",
+                highlight=False,
+                soft_wrap=True,
+            )
         for msg in report.corrupt:
-            err_console.print(f"[yellow]corrupt cache file recomputed:[/] {msg}", highlight=False)
+            err_console.print(
+                f"[yellow]corrupt cache file recomputed:[/] {escape(msg)}", highlight=False
+            )
         if not result.summary.empty:
-            console.print(_summary_table(result.summary, f"{p.name}: final greedy evaluation"))
+            table = _summary_table(result.summary, f"{p.name}: final greedy evaluation")
+            console.print(fitted(table, ids=("point", "env", "agent")))
         done = report.count("computed") + report.count("recomputed-corrupt")
         distinct = report.distinct("computed", "recomputed-corrupt")
         shared = f" ({distinct} distinct runs)" if distinct != done else ""
@@ -334,15 +778,29 @@ def _run_plans(plans, *, jobs, backend, scheduler, cache, force, tidy) -> None:
         )
         raise typer.Exit(code=130)
     if failures:
-        err_console.print(f"[red]{failures} run(s) failed[/]; see the messages above.")
+        err_console.print(
+            f"[red]{failures} run(s) failed[/]; see the messages above. Every other run is "
+            "stored; the same command retries the failed ones."
+        )
+        raise typer.Exit(code=1)
+    if output_errors:
         raise typer.Exit(code=1)
 
 
 @app.command()
 def run(
-    spec: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
+    spec: Annotated[
+        Path,
+        typer.Argument(
+            help="Experiment spec: a YAML file, or a bare name (cliff) looked up as "
+            "experiments/cliff.yaml and then among the shipped examples.",
+            show_default=False,
+            autocompletion=complete_spec,
+        ),
+    ],
+    overrides: OverridesArg = None,
     jobs: JobsOpt = None,
-    backend: BackendOpt = "loky",
+    backend: BackendOpt = "processes",
     scheduler: SchedulerOpt = None,
     out: OutOpt = Path("results"),
     cache: CacheOpt = Path(".sensecost/cache"),
@@ -351,14 +809,26 @@ def run(
     seeds: SeedsOpt = None,
     dry_run: DryOpt = False,
     tidy: TidyOpt = True,
+    tidy_format: TidyFormatOpt = "parquet",
 ) -> None:
-    """Run a spec: envs x agents x seeds (and every sweep point, if it has a sweep)."""
-    p = _plan(spec, out, episodes, seeds)
+    """Run a spec: envs x agents x seeds (and every sweep point, if it has a sweep).
+
+    KEY=VALUE overrides change the spec as if written in it (sensecost run cliff
+    gamma=0.99 agents.ours.cost=0.05); an overridden run writes to results/<name>+<overrides>/.
+    """
+    p = _plan(spec, out, episodes, seeds, overrides)
     if dry_run:
         _print_matrix(p, cache)
         return
     _run_plans(
-        [p], jobs=jobs, backend=backend, scheduler=scheduler, cache=cache, force=force, tidy=tidy
+        [p],
+        jobs=jobs,
+        backend=backend,
+        scheduler=scheduler,
+        cache=cache,
+        force=force,
+        tidy=tidy,
+        tidy_format=tidy_format,
     )
 
 
@@ -367,11 +837,15 @@ def sweep(
     spec: Annotated[
         Path | None,
         typer.Argument(
-            help="A spec with a sweep: section; default: every such spec in experiments/."
+            help="A spec (a YAML file or a bare name) with a sweep: section, or any spec "
+            "given sweep axes; default: every spec with a sweep: section in experiments/.",
+            show_default=False,
+            autocompletion=complete_spec,
         ),
     ] = None,
+    axes: SweepArg = None,
     jobs: JobsOpt = None,
-    backend: BackendOpt = "loky",
+    backend: BackendOpt = "processes",
     scheduler: SchedulerOpt = None,
     out: OutOpt = Path("results"),
     cache: CacheOpt = Path(".sensecost/cache"),
@@ -380,17 +854,30 @@ def sweep(
     seeds: SeedsOpt = None,
     dry_run: DryOpt = False,
     tidy: TidyOpt = True,
+    tidy_format: TidyFormatOpt = "parquet",
     experiments: Annotated[Path, typer.Option(help="Where to look without SPEC.")] = Path(
         "experiments"
     ),
 ) -> None:
-    """Run every point of a sweep grid (without SPEC: all sweep specs in experiments/)."""
+    """Run every point of a sweep grid (without SPEC: all sweep specs in experiments/).
+
+    KEY=V1,V2 adds a sweep axis from the command line (sensecost sweep cliff
+    agents.ours.k_max=1,3,7); the grid is the cross product of all axes.
+    """
+    if spec is not None and "=" in str(spec) and not spec.exists():
+        raise fail(f"{spec}: give the spec first: sensecost sweep SPEC KEY=V1,V2")
     if spec is not None:
-        plans = [_plan(spec, out, episodes, seeds)]
+        plans = [_plan(spec, out, episodes, seeds, axes, sweeping=True)]
         if not plans[0].has_sweep:
-            raise fail(f"{spec}: has no 'sweep:' section; use 'sensecost run {spec}'")
+            raise fail(
+                f"{spec}: has no 'sweep:' section and no axis was given (KEY=V1,V2); "
+                f"use 'sensecost run {spec}'"
+            )
     else:
-        files = sorted(experiments.glob("*.yaml")) if experiments.is_dir() else []
+        from sensecost.runner.examples import spec_folder
+
+        folder = spec_folder(experiments)
+        files = sorted(folder.glob("*.yaml")) if folder else []
         plans = [p for p in (_plan(f, out, episodes, seeds) for f in files) if p.has_sweep]
         if not plans:
             raise fail(f"no spec with a 'sweep:' section in {experiments}/")
@@ -399,28 +886,188 @@ def sweep(
             _print_matrix(p, cache)
         return
     _run_plans(
-        plans, jobs=jobs, backend=backend, scheduler=scheduler, cache=cache, force=force, tidy=tidy
+        plans,
+        jobs=jobs,
+        backend=backend,
+        scheduler=scheduler,
+        cache=cache,
+        force=force,
+        tidy=tidy,
+        tidy_format=tidy_format,
     )
 
 
 @app.command()
-def validate(specs: Annotated[list[Path], typer.Argument(help="Spec files.")]) -> None:
+def report(
+    target: Annotated[
+        Path | None,
+        typer.Argument(
+            help="A spec (a YAML file or a bare name) or an experiment's results folder "
+            "(it holds manifest.json); default: every spec in experiments/.",
+            show_default=False,
+            autocompletion=complete_spec,
+        ),
+    ] = None,
+    out: OutOpt = Path("results"),
+    cache: CacheOpt = Path(".sensecost/cache"),
+    episodes: EpisodesOpt = None,
+    seeds: SeedsOpt = None,
+    experiments: Annotated[Path, typer.Option(help="Where to look without TARGET.")] = Path(
+        "experiments"
+    ),
+) -> None:
+    """Rebuild an experiment's outputs (tables, curves, figures) from the cache, running
+    nothing; say which runs are missing. Outputs already up to date are left as they are."""
+    from sensecost.runner import SpecError
+    from sensecost.runner.session import replan, report_plan
+    from sensecost.runner.store import NotWritable
+
+    if target is not None and (target / "manifest.json").is_file():
+        try:
+            plans = [replan(target)]
+        except (SpecError, OSError, KeyError, ValueError) as exc:
+            raise fail(f"{target}: cannot rebuild its plan from manifest.json: {exc}") from None
+    elif target is not None and target.is_dir():
+        raise fail(f"{target}: a folder without manifest.json; give a spec or a results folder")
+    elif target is not None:
+        plans = [_plan(target, out, episodes, seeds)]
+    else:
+        from sensecost.runner.examples import spec_folder
+
+        folder = spec_folder(experiments)
+        files = sorted(folder.glob("*.yaml")) if folder else []
+        if not files:
+            raise fail(f"no spec files (*.yaml) in {experiments}/")
+        plans = [_plan(f, out, episodes, seeds) for f in files]
+    incomplete = 0
+    for p in plans:
+        try:
+            res = report_plan(p, cache=cache)
+        except (NotWritable, OSError) as exc:
+            raise fail(f"{p.out_dir}: cannot write the outputs: {exc}") from None
+        missing = res.missing
+        total = len(res.manifest["runs"])
+        console.print(
+            f"[bold]{p.name}[/]: {total - len(missing)} of {total} runs stored; "
+            f"outputs in {p.out_dir}/",
+            highlight=False,
+        )
+        if not res.summary.empty:
+            table = _summary_table(res.summary, f"{p.name}: final greedy evaluation")
+            console.print(fitted(table, ids=("point", "env", "agent")))
+        if missing:
+            incomplete += 1
+            shown = [
+                f"{'[' + r['point'] + '] ' if r['point'] else ''}{r['env']} / {r['agent']} / "
+                f"seed {r['seed']}"
+                for r in missing[:10]
+            ]
+            more = f" and {len(missing) - 10} more" if len(missing) > 10 else ""
+            err_console.print(
+                f"[yellow]missing {len(missing)} run(s)[/] (the outputs cover the rest): "
+                f"{escape(', '.join(shown))}{more}; 'sensecost run {p.spec_file}' computes "
+                "them",
+                highlight=False,
+                soft_wrap=True,
+            )
+    if incomplete:
+        raise typer.Exit(code=1)
+
+
+@app.command()
+def validate(
+    specs: Annotated[
+        list[Path],
+        typer.Argument(help="Spec files (or bare names: cliff).", autocompletion=complete_spec),
+    ],
+) -> None:
     """Check specs without running anything."""
     from sensecost.runner import SpecError, plan
+    from sensecost.runner.examples import find_spec
 
     bad = 0
     for f in specs:
         try:
-            p = plan(f)
+            p = plan(find_spec(f))
         except SpecError as exc:
             err_console.print(
                 f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True
             )
             bad += 1
             continue
-        console.print(f"ok: {f} ({p.name}: {len(p.tasks)} runs, {len(p.points)} point(s))")
+        console.print(
+            f"ok: {f} ({p.name}: {p.n_runs} runs, {len(p.points)} point(s))", highlight=False
+        )
     if bad:
         raise typer.Exit(code=2)
+
+
+@app.command()
+def schema(
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the schema to this file.")
+    ] = None,
+) -> None:
+    """Print the JSON Schema of a spec file, for editors (completion and checking).
+
+    See docs/schema.md: e.g. ``sensecost schema -o sensecost.schema.json`` and the first
+    line ``# yaml-language-server: $schema=sensecost.schema.json`` in a spec.
+    """
+    from sensecost.runner.schema import spec_schema
+
+    text = json.dumps(spec_schema(), indent=2) + "\n"
+    if out is None:
+        print(text, end="")
+        return
+    from sensecost.runner.outputs import write_atomic
+
+    try:
+        write_atomic(out, text)
+    except OSError as exc:
+        raise fail(f"{out}: cannot write the schema ({exc.strerror})") from None
+    console.print(f"wrote {out}")
+
+
+@app.command()
+def examples(
+    dest: Annotated[
+        Path | None,
+        typer.Argument(help="Folder to copy the example specs into; without it, list them."),
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite files in DEST.")] = False,
+) -> None:
+    """List the example specs shipped with sensecost, or copy them into DEST.
+
+    ``sensecost examples experiments`` in a new folder gives the specs that ``sensecost
+    reproduce`` runs, to edit and run (``sensecost run experiments/cliff.yaml``).
+    """
+    from sensecost.runner import SpecError
+    from sensecost.runner.examples import copy_examples, example_specs, examples_dir
+
+    if dest is None:
+        specs = example_specs()
+        if not specs:
+            raise fail("no example specs are installed with this sensecost")
+        table = Table("name", "description", title=f"example specs in {examples_dir()}")
+        from sensecost.runner.load import read_yaml
+
+        for p in specs:
+            try:
+                data = read_yaml(p)[0]
+            except SpecError:
+                data = {}
+            table.add_row(p.stem, str(data.get("description", "")))
+        console.print(fitted(table, ids=("name",)))
+        console.print("run one by name: sensecost run cliff; copy them: sensecost examples DIR")
+        return
+    try:
+        written = copy_examples(dest, force=force)
+    except SpecError as exc:
+        raise fail(str(exc)) from None
+    console.print(
+        f"copied {len(written)} specs into {dest}/: {', '.join(p.stem for p in written)}",
+        highlight=False,
+    )
 
 
 @app.command("list")
@@ -430,97 +1077,243 @@ def list_specs(
     cache: CacheOpt = Path(".sensecost/cache"),
 ) -> None:
     """List the specs in a folder and whether their results are complete, partial or missing."""
-    from sensecost.runner import SpecError, cache_status, plan
+    from sensecost.runner import SpecError, plan
+    from sensecost.runner.examples import spec_folder
+    from sensecost.runner.session import cache_state
 
-    if not directory.is_dir():
+    folder = spec_folder(directory)
+    if folder is None:
         raise fail(f"{directory}: no such folder")
+    directory = folder
     table = Table("spec", "name", "runs", "cached", "status", "outputs")
     for f in sorted(directory.glob("*.yaml")):
         try:
             p = plan(f, out=out)
-        except SpecError:
-            table.add_row(str(f), "-", "-", "-", "[red]invalid[/] (sensecost validate)", "-")
+            state = cache_state(p, cache)
+            has_out = (p.out_dir / "manifest.json").exists()
+        except SpecError as exc:
+            reason = str(exc).replace(f"{f}, ", "").replace(f"{f}: ", "")  # the row says
+            reason = reason if len(reason) <= 160 else reason[:157] + "..."
+            status = f"[red]invalid[/]: {escape(reason)}"
+            table.add_row(escape(str(f)), "-", "-", "-", status, "-")
             continue
-        stored, total = cache_status(p, cache)
-        status = "complete" if stored == total else ("partial" if stored else "missing")
-        has_out = (p.out_dir / "manifest.json").exists()
+        except Exception as exc:  # one bad file never hides the others
+            reason = escape(f"{type(exc).__name__}: {exc}")
+            table.add_row(escape(str(f)), "-", "-", "-", f"[red]error[/]: {reason}", "-")
+            continue
+        stored = state.stored
+        status = "complete" if stored == state.total else ("partial" if stored else "missing")
+        if state.corrupt:
+            status += f" ({state.corrupt} corrupt)"
         table.add_row(
-            str(f), p.name, str(total), str(stored), status, str(p.out_dir) if has_out else "-"
+            escape(str(f)),
+            escape(p.name),
+            str(state.total),
+            str(stored),
+            status,
+            escape(str(p.out_dir)) if has_out else "-",
         )
-    console.print(table)
+    console.print(fitted(table, ids=("spec", "name")))
+    console.print(
+        "cached: files whose zip directory is whole; their arrays are checked (CRC) when a "
+        "run loads them, and a damaged one is recomputed.",
+        style="dim",
+        highlight=False,
+    )
 
 
 @app.command()
 def reproduce(
-    experiments: Annotated[Path, typer.Option(help="Folder of specs to run.")] = Path(
-        "experiments"
-    ),
+    experiments: Annotated[
+        Path,
+        typer.Option(
+            help="Folder of specs to run (without an experiments/ folder here: the shipped "
+            "examples)."
+        ),
+    ] = Path("experiments"),
     jobs: JobsOpt = None,
     out: OutOpt = Path("results"),
     cache: CacheOpt = Path(".sensecost/cache"),
     episodes: EpisodesOpt = None,
     seeds: SeedsOpt = None,
 ) -> None:
-    """Run every spec in EXPERIMENTS and write the report (what ``make figures`` does).
+    """Run every spec in EXPERIMENTS, then write each experiment's outputs and the README
+    (what ``make figures`` does).
 
-    Writes results/<experiment>/ (summary.csv, curves.csv, table.md, figures) and
-    results/README.md, which states this command's wall time.
+    Runs in the cache are not recomputed and outputs that are up to date are not
+    rewritten. OUT/README.md (OUT/README+<overrides>.md with --episodes or --seeds) is
+    rendered only when one of its inputs changed (results folders, analysis code), and
+    written only when its text did, so a second run on a clean tree changes no file.
     """
-    import os
     import time
 
-    from sensecost.analysis.report import report_experiment, write_readme
-    from sensecost.runner import run_plan
+    from sensecost.analysis.readme import Experiment, write_readme
+    from sensecost.runner import cache_status, run_plan
+    from sensecost.runner.examples import spec_folder
+    from sensecost.runner.outputs import experiment_outputs
+    from sensecost.runner.session import output_folder
 
     t0 = time.perf_counter()
-    files = sorted(experiments.glob("*.yaml")) if experiments.is_dir() else []
+    folder = spec_folder(experiments)
+    if folder is not None and folder != experiments:
+        console.print(f"no {experiments}/ here: running the shipped examples ({folder})")
+    files = sorted(folder.glob("*.yaml")) if folder else []
     if not files:
         raise fail(f"no spec files (*.yaml) in {experiments}/")
     plans = [_plan(f, out, episodes, seeds) for f in files]
-    computed = cached = 0
-    reports = {}
+    done = []
+
+    def results_of(p):
+        """The plan's Results: its missing runs computed first (failures end the command)."""
+        stored, total = cache_status(p, cache)
+        if stored < total:
+            _print_matrix(p, cache)
+            result = run_plan(p, cache=cache, jobs=jobs, tidy=False)
+            r = result.report
+            for o in r.failed:
+                err_console.print(f"[red]failed:[/] {o.task.label}: {o.error}", highlight=False)
+            if r.interrupted:
+                err_console.print("interrupted: finished runs are kept; rerun to continue.")
+                raise typer.Exit(code=130)
+            if r.failed:
+                raise fail(
+                    f"{p.spec_file}: {len(r.failed)} run(s) failed; the report needs every run"
+                )
+            if result.output_error:
+                raise fail(result.output_error)
+            outcome = result.results
+        else:
+            try:
+                outcome = experiment_outputs(p, cache)
+            except OSError as exc:
+                raise fail(f"could not write the outputs in {p.out_dir}: {exc}") from None
+        console.print(
+            f"{p.name}: {total} runs ({total - stored} computed); outputs in {p.out_dir}/ "
+            f"({time.perf_counter() - t0:.1f} s)",
+            highlight=False,
+        )
+        return outcome
+
     for p in plans:
-        _print_matrix(p, cache)
-        result = run_plan(p, cache=cache, jobs=jobs, tidy=False)
-        r = result.report
-        computed += r.count("computed") + r.count("recomputed-corrupt")
-        cached += r.count("cached")
-        for o in r.failed:
-            err_console.print(f"[red]failed:[/] {o.task.label}: {o.error}", highlight=False)
-        if r.interrupted:
-            err_console.print("interrupted: finished runs are kept; rerun to continue.")
-            raise typer.Exit(code=130)
-        if r.failed:
-            raise fail(f"{p.spec_file}: {len(r.failed)} run(s) failed; the report needs every run")
-        rep = report_experiment(p, cache, results=r.results)
-        rep.groups = []  # the arrays are no longer needed; keep memory flat
-        reports[p.name] = rep
-        console.print(f"  reported: {p.out_dir}/ ({time.perf_counter() - t0:.1f} s so far)")
-    timing = {"started": t0, "computed": computed, "cached": cached, "cores": os.cpu_count()}
+        done.append(Experiment(p.out_dir, results_of(p)))
+    overrides = plans[0].overrides
+    from sensecost.analysis.claims import report_of
+    from sensecost.analysis.readings import study
+
+    for exp in done:
+        report = report_of(exp.results)
+        if report is not None and report.rank is not None:
+            quick = {k: v for k, v in overrides.items() if k in ("episodes", "seeds")}
+            study(exp.results, report, folder, results_of, overrides=quick)
+            console.print(f"{exp.results.name}: ranked study in {exp.folder}/", highlight=False)
     command = (
         "sensecost reproduce"
         + (f" --episodes {episodes}" if episodes else "")
         + (f" --seeds {seeds}" if seeds else "")
     )
-    path = write_readme(reports, out, command, timing=timing)
-    console.print(f"report: {path} ({time.perf_counter() - t0:.1f} s)")
+    path = out / f"{output_folder('README', overrides)}.md"
+    try:
+        written = write_readme(done, path, command, experiments_dir=str(folder))
+    except OSError as exc:
+        raise fail(f"could not write {path}: {exc}") from None
+    state = "written" if written else "up to date, not rewritten"
+    console.print(f"report: {path} ({state}; {time.perf_counter() - t0:.1f} s)", highlight=False)
+
+
+INTERRUPTED = (
+    "interrupted: every finished run is kept in the cache; rerun the same command to finish."
+)
+
+
+def _internal_error(exc: BaseException) -> None:
+    err_console.print(
+        f"[bold red]internal error[/] (a bug in sensecost, not in your input): "
+        f"{escape(type(exc).__name__)}: {escape(str(exc))}. Every run computed so far is "
+        "stored in the cache. Please report this with the command line; "
+        "SENSECOST_DEBUG=1 shows the traceback.",
+        highlight=False,
+        soft_wrap=True,
+    )
+
+
+def _guarded(command):
+    """``command`` with every exception turned into a message and an exit code: user
+    errors (a spec, a folder that cannot be written, a backend that cannot be used) exit
+    2, Ctrl-C 130, anything else (a bug) 1 with one paragraph instead of a traceback."""
+    import functools
+
+    @functools.wraps(command)
+    def guarded(*args, **kwargs):
+        from typer.exceptions import TyperException
+
+        from sensecost.runner import SpecError
+        from sensecost.runner.execute import BackendError
+        from sensecost.runner.store import NotWritable
+
+        try:
+            return command(*args, **kwargs)
+        except (typer.Exit, typer.Abort, TyperException):  # exits and usage errors
+            raise
+        except KeyboardInterrupt:
+            err_console.print(INTERRUPTED, highlight=False)
+            raise typer.Exit(code=130) from None
+        except (SpecError, NotWritable, BackendError) as exc:
+            raise fail(str(exc)) from None
+        except BrokenPipeError:
+            raise
+        except Exception as exc:
+            import os
+
+            if os.environ.get("SENSECOST_DEBUG"):
+                raise
+            _internal_error(exc)
+            raise typer.Exit(code=1) from None
+
+    return guarded
+
+
+for _info in app.registered_commands:
+    _info.callback = _guarded(_info.callback)
 
 
 def main() -> None:
-    """Console entry point: the Typer app, with Ctrl-C outside a run made quiet too.
+    """Console entry point: the Typer app, where nothing ends in a traceback.
 
-    Inside a run, Ctrl-C is handled where the runs are (finished runs are kept, exit
-    130); this catches it anywhere else (loading cached runs, writing outputs), where
-    nothing is lost either, since every file is written atomically.
+    Exit codes: 0 success, 1 a run failed (the others finished) or an internal error, 2
+    bad input (spec, options, folders, backend), 130 Ctrl-C (finished runs are kept: the
+    cache is written atomically, run by run). Typer turns usage errors into exit 2 and
+    Ctrl-C into 130; the commands' own errors are handled by ``_guarded``.
+
+    The process ends with ``os._exit`` once its output is flushed: every file is closed
+    by then, and tearing down numba's compiled kernels and the imported libraries costs
+    up to a second, which Ctrl-C must not wait for.
     """
+    import os
+    import sys
+
     try:
         app()
+        code = 0
+    except SystemExit as exc:
+        if isinstance(exc.code, int) or exc.code is None:
+            code = exc.code or 0
+        else:  # sys.exit("message")
+            print(exc.code, file=sys.stderr)
+            code = 1
     except KeyboardInterrupt:
-        err_console.print(
-            "interrupted: every finished run is kept in the cache; rerun the same command "
-            "to finish."
-        )
-        raise SystemExit(130) from None
+        err_console.print(INTERRUPTED, highlight=False)
+        code = 130
+    except Exception as exc:
+        if os.environ.get("SENSECOST_DEBUG"):
+            raise
+        _internal_error(exc)
+        code = 1
+    import contextlib
+
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a closed pipe: nothing more can be said
+            stream.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":

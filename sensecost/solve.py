@@ -1,13 +1,16 @@
-"""Exact solutions: finite-horizon dynamic programming with macro-actions (DESIGN section 6).
+"""Exact solutions: finite-horizon dynamic programming with macro-actions.
 
-The agent model is the one of DESIGN section 4. At an observed state ``s`` with ``h``
-environment steps left before the time limit, the agent picks an action ``a`` and a
-repetition count ``k`` in ``1..k_max``. The action is executed ``k`` times without observing,
-stopping early when a step ends the episode (a ``GOAL`` or ``FAIL`` outcome) or when the
-time limit is reached (truncation: nothing is earned beyond it). A macro-step that executed
-``k'`` steps earns ``sum_{j<k'} gamma^j (r_ext_j + r_int_j)``; the next decision's value is
-discounted by ``gamma^k'``. The intrinsic rewards depend on ``cost_mode``, with the cost
-``c = cost`` a magnitude (``c >= 0``, in units of the extrinsic reward) in both:
+See docs/design.md#exact-solutions for how the limits are used.
+
+The agent model is the one of docs/design.md#agents-and-update-rules. At an observed state
+``s`` with ``h`` environment steps left before the time limit, the agent picks an action
+``a`` and a repetition count ``k`` in ``1..k_max``. The action is executed ``k`` times
+without observing, stopping early when a step ends the episode (a ``GOAL`` or ``FAIL``
+outcome) or when the time limit is reached (truncation: nothing is earned beyond it). A
+macro-step that executed ``k'`` steps earns ``sum_{j<k'} gamma^j (r_ext_j + r_int_j)``; the
+next decision's value is discounted by ``gamma^k'``. The intrinsic rewards depend on
+``cost_mode``, with the cost ``c = cost`` a magnitude (``c >= 0``, in units of the
+extrinsic reward) in both:
 
 - ``"skip_reward"`` (the default; thesis eq. 3.1 read literally): ``r_int_0 = 0`` on the
   observed first step and ``r_int_j = +c`` for ``j >= 1``, each executed step that was not

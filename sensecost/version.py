@@ -1,7 +1,10 @@
 """The kernel version: a hash of the code that can change a run's numbers.
 
-It is part of every cache key, so a change to the kernels, the dynamics, the seeding or
-a default recomputes exactly the runs it can affect, and nobody bumps a number by hand.
+It is part of every cache key, so a change to the kernels, the dynamics or the seeding
+recomputes the runs it can affect, and nobody bumps a number by hand. Config models are
+not in it: a run's key holds its whole resolved config (every default and normalised
+field as a value), so a changed default or normalisation re-keys exactly the runs it
+changes.
 The hash is over the syntax trees of ``RESULT_SOURCES`` with docstrings, comments,
 formatting and ``description=`` texts removed: rewording a docstring changes nothing.
 """
@@ -18,7 +21,6 @@ RESULT_SOURCES = (
     "agents/kernels.py",
     "agents/params.py",
     "agents/run.py",
-    "agents/spec.py",
     "envs/actions.py",
     "envs/catalog.py",
     "envs/maps.py",

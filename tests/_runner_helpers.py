@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 from typer.testing import CliRunner
 
-from sensecost.agents.run import Episodes, RunResult
+from sensecost.agents.run import RunResult
 from sensecost.cli import app
 from sensecost.runner import store
 
@@ -65,14 +64,9 @@ def flat(text: str) -> str:
 
 
 def run_arrays(result: RunResult) -> dict[str, np.ndarray]:
-    """Every array of a run by a dotted name (``train.steps``, ``q``, ...)."""
-    arrays = {}
-    for part in ("train", "eval", "final"):
-        for f in fields(Episodes):
-            arrays[f"{part}.{f.name}"] = getattr(getattr(result, part), f.name)
-    for name in ("eval_after", "records", "visits", "q", "j"):
-        arrays[name] = getattr(result, name)
-    return arrays
+    """Every array of a run by a dotted name (``train.steps``, ``tables.q``, ...): the
+    store's own codec, ``RunResult.to_arrays``."""
+    return result.to_arrays()
 
 
 def stored_keys(cache: Path) -> set[str]:

@@ -6,24 +6,17 @@ from sensecost.agents import train_agent
 from sensecost.agents.run import RunResult
 
 
-def all_arrays(result: RunResult) -> dict[str, np.ndarray]:
-    """Every output array of a run, by a dotted name."""
-    arrays = {}
-    for part in ("train", "eval", "final"):
-        for name, arr in vars(getattr(result, part)).items():
-            arrays[f"{part}.{name}"] = arr
-    for name in ("eval_after", "records", "visits", "q", "j"):
-        arrays[name] = getattr(result, name)
-    return arrays
-
-
 def assert_identical(a: RunResult, b: RunResult) -> None:
-    """Same arrays, same dtypes, same values (floats compared exactly)."""
-    xa, xb = all_arrays(a), all_arrays(b)
+    """Same arrays (``RunResult.to_arrays``), same dtypes and shapes, same bytes (floats
+    compared bit for bit, so even -0.0 against 0.0 differs)."""
+    xa, xb = a.to_arrays(), b.to_arrays()
     assert xa.keys() == xb.keys()
     for name in xa:
         assert xa[name].dtype == xb[name].dtype, name
-        np.testing.assert_array_equal(xa[name], xb[name], err_msg=name, strict=True)
+        assert xa[name].shape == xb[name].shape, name
+        if xa[name].tobytes() != xb[name].tobytes():
+            np.testing.assert_array_equal(xa[name], xb[name], err_msg=name, strict=True)
+            raise AssertionError(f"{name}: equal values, different bits (signed zeros?)")
 
 
 def run_both(mdp, params, **kw):

@@ -6,7 +6,7 @@ from _twin_helpers import assert_identical, run_both
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sensecost.agents import amrl, make_params, train_agent
+from sensecost.agents import kernels, make_params, train_agent
 from sensecost.agents.kernels import kernel_mdp
 from sensecost.agents.run import Episodes
 from sensecost.envs import load_env, load_inline
@@ -38,7 +38,8 @@ def test_kernel_equals_reference(env, setting):
     assert np.any(kernel.train.observations > 0)
     assert np.any(kernel.train.observations < kernel.train.steps)
     assert np.any(kernel.train.ext_return != 0) and np.any(kernel.q != 0)
-    assert kernel.j.sum() > 0
+    assert set(kernel.tables) == {"q", "counts"}
+    assert kernel.tables["counts"].sum() > 0
     assert kernel.records.shape[0] > 0 and kernel.visits.sum() > 0
 
 
@@ -83,7 +84,7 @@ def test_episode_metrics_are_consistent(env):
     assert r.records.shape[0] == r.final.steps[:10].sum()
     np.testing.assert_array_equal(r.records[:, 3:], 1)
     assert r.visits.sum() == r.final.steps[:10].sum() + 10
-    assert r.q.shape == (60, 8) and r.j.shape == (240, 60)
+    assert r.q.shape == (60, 8) and r.tables["counts"].shape == (240, 60)
 
 
 def test_free_measurements_solve_deterministic_cliff1():
@@ -116,21 +117,22 @@ def test_model_counts_only_real_transitions(env):
     mdp = load_env(env)
     r = train_agent(mdp, make_params("amrl", obs_cost=0.02), episodes=500, seed=3)
     n_actions = mdp.n_actions
-    possible = np.zeros_like(r.j, dtype=bool)
+    counts = r.tables["counts"]
+    possible = np.zeros_like(counts, dtype=bool)
     for s in range(mdp.n_states):
         for a in range(n_actions):
             for i in range(mdp.n_outcomes[s, a]):
                 possible[s * n_actions + a, mdp.next_state[s, a, i]] = True
-    counted = r.j > 0
+    counted = counts > 0
     assert counted.sum() > 0
     assert not np.any(counted & ~possible)  # every count is a transition the MDP can make
-    np.testing.assert_array_equal(r.j, np.round(r.j))
-    assert r.j.sum() <= r.train.observations.sum()  # one count at most per measurement
+    np.testing.assert_array_equal(counts, np.round(counts))
+    assert counts.sum() <= r.train.observations.sum()  # one count at most per measurement
     if mdp.is_deterministic:
         # one next state per (s, a): the most frequent next state is the true one
         rows = np.flatnonzero(counted.any(axis=1))
         true_next = mdp.next_state[:, :, 0].reshape(-1)
-        np.testing.assert_array_equal(r.j[rows].argmax(axis=1), true_next[rows])
+        np.testing.assert_array_equal(counts[rows].argmax(axis=1), true_next[rows])
         assert np.all(counted[rows].sum(axis=1) == 1)
 
 
@@ -139,10 +141,22 @@ def greedy(mdp, Q, J, *, obs_cost=0.1, n_episodes=1):
     out = Episodes.empty(n_episodes)
     records = np.zeros((n_episodes * 100, 5), dtype=np.int64)
     visits = np.zeros(mdp.n_states, dtype=np.int64)
-    rng = np.random.default_rng(0)
+    rng = kernels.rng_state(np.random.Generator(np.random.SFC64(0)))
     params = make_params("amrl", obs_cost=obs_cost)
-    n = amrl.evaluate(
-        kernel_mdp(mdp), params, Q, J, rng, n_episodes, n_episodes, out.arrays(), records, visits
+    pred = np.zeros(J.shape[0], dtype=np.int64)  # the model's predictions (scratch)
+    n = kernels.evaluate(
+        kernel_mdp(mdp),
+        params,
+        Q,
+        J,
+        pred,
+        np.zeros(1),
+        rng,
+        n_episodes,
+        n_episodes,
+        out.arrays(),
+        records,
+        visits,
     )
     return out, records[:n], visits
 
@@ -188,17 +202,33 @@ def test_training_is_independent_of_evaluation_settings():
     b = train_agent(mdp, params, episodes=150, seed=5, eval_every=50, eval_episodes=1)
     np.testing.assert_array_equal(a.train.steps, b.train.steps)
     np.testing.assert_array_equal(a.q, b.q)
-    np.testing.assert_array_equal(a.j, b.j)
+    np.testing.assert_array_equal(a.tables["counts"], b.tables["counts"])
 
 
 def train_one_greedy_episode(mdp, Q, params):
     """One training episode with epsilon 0 and first-maximum ties: no random choices."""
     out = Episodes.empty(1)
     J = np.zeros((mdp.n_states * mdp.n_actions, mdp.n_states))
-    rngs = np.random.default_rng(0), np.random.default_rng(1)
+    rngs = [kernels.rng_state(np.random.Generator(np.random.SFC64(i))) for i in (0, 1)]
+    pred = np.zeros(J.shape[0], dtype=np.int64)
+    visits = np.zeros(mdp.n_states, dtype=np.int64)
     no_eval = Episodes.empty((0, 0)).arrays()
-    amrl.train(kernel_mdp(mdp), params, Q, J, np.zeros(1), *rngs, 0, 0, out.arrays(), no_eval)
-    return out, J
+    kernels.train(
+        kernel_mdp(mdp),
+        params,
+        Q,
+        J,
+        pred,
+        np.zeros(1),
+        np.zeros(1),
+        *rngs,
+        0,
+        0,
+        out.arrays(),
+        no_eval,
+        visits,
+    )
+    return out, J, visits
 
 
 def test_learning_rule_by_hand():
@@ -212,12 +242,13 @@ def test_learning_rule_by_hand():
     #    ends the episode with the goal's reward, no bootstrap and no count.
     Q = np.zeros((3, 8))
     Q[2, up_measured] = 1.0
-    out, J = train_one_greedy_episode(mdp, Q, params)
+    out, J, visits = train_one_greedy_episode(mdp, Q, params)
     assert out.steps[0] == 2 and out.observations[0] == 1 and out.outcome[0] == GOAL
     assert out.total_return[0] == 1.0 - 0.2
     assert Q[2, up_measured] == 1.0 + 0.1 * (0.0 - 0.2 + 0.5 * 0.0 - 1.0)
     assert Q[1, up_free] == 0.1 * 1.0
     assert J.sum() == 1.0 and J[2 * 4 + 0, 1] == 1.0
+    np.testing.assert_array_equal(visits, [1, 1, 1])  # the true states: S, . and G
 
     # 2) do not measure at S: with an empty model the agent believes it stayed at S
     #    and bootstraps from there; it then measures (Q[S] now prefers it) the step
@@ -225,8 +256,9 @@ def test_learning_rule_by_hand():
     #    as S -UP-> G would teach the model a transition the map cannot make.
     Q = np.zeros((3, 8))
     Q[2, up_free], Q[2, up_measured] = 5.0, 4.8
-    out, J = train_one_greedy_episode(mdp, Q, params)
+    out, J, visits = train_one_greedy_episode(mdp, Q, params)
     assert out.steps[0] == 2 and out.observations[0] == 1 and out.outcome[0] == GOAL
     assert Q[2, up_free] == 5.0 + 0.1 * (0.0 + 0.5 * 5.0 - 5.0)
     assert Q[2, up_measured] == 4.8 + 0.1 * (1.0 - 0.2 - 4.8)
     assert J.sum() == 0.0
+    np.testing.assert_array_equal(visits, [1, 1, 1])  # true states, whatever it believed

@@ -158,12 +158,13 @@ def test_deterministic_map_ignores_the_seed():
 # --- empirical dynamics against the arrays --------------------------------------------
 
 
-def test_empirical_slip_frequencies_match_the_mdp():
+@pytest.mark.parametrize("slip_to", ["any", "other"])
+def test_empirical_slip_frequencies_match_the_mdp(slip_to):
     #   .....
     #   .S~.G     ~ at (1,2): its four neighbours are distinct cells
     #   .....
     slip = 0.3
-    mdp = load_inline([".....", ".S~.G", "....."], slip=slip)
+    mdp = load_inline([".....", ".S~.G", "....."], slip=slip, slip_to=slip_to)
     env = TabularEnv(mdp)
     tilde = 7
     n = 4000
@@ -180,9 +181,9 @@ def test_empirical_slip_frequencies_match_the_mdp():
         assert info["prob"] == mdp.prob[tilde, UP, slot]
         counts[obs] = counts.get(obs, 0) + 1
     expected = {int(mdp.next_state[tilde, UP, i]): mdp.prob[tilde, UP, i] for i in range(k)}
-    assert expected == pytest.approx(
-        {2: 1 - slip + slip / 4, 12: slip / 4, 6: slip / 4, 8: slip / 4}
-    )
+    # any: a slip runs one of the four actions; other: one of the three others
+    chosen, each_other = (1 - slip + slip / 4, slip / 4) if slip_to == "any" else (0.7, 0.1)
+    assert expected == pytest.approx({2: chosen, 12: each_other, 6: each_other, 8: each_other})
     assert set(counts) == set(expected)
     for state, p in expected.items():
         se = np.sqrt(p * (1 - p) / n)

@@ -1,4 +1,5 @@
-"""The map grammar, its validation messages, and the thesis' named maps (DESIGN section 3)."""
+"""The map grammar, its validation messages, and the thesis' named maps
+(docs/design.md#environments)."""
 
 import math
 import re
@@ -18,9 +19,9 @@ from sensecost.envs.maps import (
     parse_map,
 )
 
-# The drawings of DESIGN.md section 3, copied here so that a change to maps.py that drifts
-# from the design fails a test.
-DESIGN_DRAWINGS = {
+# The drawings of docs/design.md (Environments), copied here so that a change to maps.py
+# that drifts from the documented maps fails a test.
+DOC_DRAWINGS = {
     "cliff1": (
         "..........",
         "..........",
@@ -55,7 +56,7 @@ DESIGN_DRAWINGS = {
     ),
 }
 SHORTEST_PATHS = {"cliff1": 15, "cliff2": 17, "zigzag1": 20, "zigzag2": 22}
-BASES = list(DESIGN_DRAWINGS)
+BASES = list(DOC_DRAWINGS)
 EXPECTED_NAMES = [n for base in BASES for n in (base, f"{base}-stochastic")]
 STOCHASTIC_COLS = range(5, 10)
 
@@ -120,7 +121,7 @@ def test_named_map_shape_start_goal_and_name(name):
 
 @pytest.mark.parametrize("base", BASES)
 def test_named_maps_match_the_design_drawings(base):
-    drawing = DESIGN_DRAWINGS[base]
+    drawing = DOC_DRAWINGS[base]
     assert NAMED_MAPS[base].rows == drawing
     for name in (base, f"{base}-stochastic"):
         rows = NAMED_MAPS[name].rows
@@ -245,6 +246,16 @@ def test_newline_string_parses_like_a_list():
     grid = parse_map(text, slip=0.3, name="t")
     assert grid.rows == ("S.#", "~PG")
     assert grid == parse_map(["S.#", "~PG"], slip=0.3, name="t")
+
+
+def test_slip_to_is_any_by_default_and_validated():
+    assert parse_map(["S~G"]).slip_to == "any"
+    assert parse_map(["S~G"], slip_to="other").slip_to == "other"
+    with pytest.raises(MapError, match="slip_to must be one of") as info:
+        parse_map(["S~G"], slip_to="sideways", name="m")
+    assert "any, other" in str(info.value) and "'sideways'" in str(info.value)
+    assert "map 'm'" in str(info.value)
+    assert {g.slip_to for g in NAMED_MAPS.values()} == {"any"}
 
 
 def test_gridmap_accessors():

@@ -1,4 +1,4 @@
-"""Compiling maps and Gymnasium P tables into TabularMDP arrays (DESIGN section 3).
+"""Compiling maps and Gymnasium P tables into TabularMDP arrays (docs/design.md#environments).
 
 The tests read the arrays directly and compare them with an independent, spelled-out
 reading of the rules, with hand-computed cases, and with Gymnasium's own P tables.
@@ -12,6 +12,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from sensecost.agents.kernels import kernel_mdp
 from sensecost.envs import (
     MapError,
     TabularMDP,
@@ -24,6 +25,7 @@ from sensecost.envs import (
 )
 from sensecost.envs.actions import CONTINUE, DOWN, FAIL, GOAL, LEFT, RIGHT, UP
 from sensecost.envs.maps import NAMED_MAPS
+from sensecost.envs.spec import EnvSpec
 
 NAMES = list(NAMED_MAPS)
 MOVES = {UP: (-1, 0), DOWN: (1, 0), LEFT: (0, -1), RIGHT: (0, 1)}
@@ -43,8 +45,9 @@ def outcomes(mdp: TabularMDP, s: int, a: int) -> dict[tuple[int, float, int], fl
     return out
 
 
-def expected_outcomes(rows, slip, s, a) -> dict[tuple[int, float, int], float]:
-    """DESIGN section 3, read independently of mdp.py."""
+def expected_outcomes(rows, slip, s, a, slip_to="any") -> dict[tuple[int, float, int], float]:
+    """The map rules, read independently of mdp.py: a slipping step runs any of the four
+    actions uniformly (``any``) or one of the three others (``other``)."""
     h, w = len(rows), len(rows[0])
     r, c = divmod(s, w)
     here = rows[r][c]
@@ -65,7 +68,10 @@ def expected_outcomes(rows, slip, s, a) -> dict[tuple[int, float, int], float]:
     if here == "~" and slip > 0:
         dist = defaultdict(float)
         for b in MOVES:
-            dist[land(b)] += slip / 4 + (1 - slip) * (b == a)
+            if slip_to == "any":
+                dist[land(b)] += slip / 4 + (1 - slip) * (b == a)
+            else:
+                dist[land(b)] += 1 - slip if b == a else slip / 3
         return {k: p for k, p in dist.items() if p > 0}
     return {land(a): 1.0}
 
@@ -101,7 +107,7 @@ def assert_well_formed(mdp: TabularMDP) -> None:
     assert mdp.absorbing.shape == (S,)
 
 
-def assert_matches_rules(mdp: TabularMDP, rows, slip) -> None:
+def assert_matches_rules(mdp: TabularMDP, rows, slip, slip_to="any") -> None:
     w = len(rows[0])
     cells = "".join(rows)
     assert mdp.grid == tuple(rows)
@@ -117,7 +123,7 @@ def assert_matches_rules(mdp: TabularMDP, rows, slip) -> None:
             continue
         for a in range(4):
             got = outcomes(mdp, s, a)
-            want = expected_outcomes(rows, slip, s, a)
+            want = expected_outcomes(rows, slip, s, a, slip_to)
             assert got.keys() == want.keys(), (s, a)
             for key, p in want.items():
                 assert got[key] == pytest.approx(p, abs=1e-12), (s, a, key)
@@ -161,13 +167,14 @@ SLIPS = st.one_of(st.just(0.0), st.just(1.0), st.floats(0.0, 1.0))
 
 
 @settings(max_examples=120, deadline=None)
-@given(rows=random_maps(), slip=SLIPS)
-@example(rows=[".....", ".S~.G", "....."], slip=0.15)  # cumsum of its probs is not exactly 1
-def test_random_maps_compile_by_the_rules(rows, slip):
-    mdp = load_inline(rows, slip=slip, name="random")
+@given(rows=random_maps(), slip=SLIPS, slip_to=st.sampled_from(["any", "other"]))
+@example(rows=[".....", ".S~.G", "....."], slip=0.15, slip_to="any")  # cumsum is not 1
+@example(rows=[".....", ".S~.G", "....."], slip=1.0, slip_to="other")  # never the chosen one
+def test_random_maps_compile_by_the_rules(rows, slip, slip_to):
+    mdp = load_inline(rows, slip=slip, name="random", slip_to=slip_to)
     assert mdp.name == "random"
     assert_well_formed(mdp)
-    assert_matches_rules(mdp, rows, slip)
+    assert_matches_rules(mdp, rows, slip, slip_to)
 
 
 # --- hand-computed cases --------------------------------------------------------------
@@ -222,6 +229,66 @@ def test_slip_on_an_open_cell(slip):
     assert mdp.n_outcomes[s].tolist() == [4, 4, 4, 4]
     assert mdp.stochastic[s] and mdp.stochastic.sum() == 1
     assert_well_formed(mdp)
+
+
+@pytest.mark.parametrize("slip", [0.1, 0.3, 0.75, 1.0])
+def test_slip_to_any_and_other_on_an_open_cell(slip):
+    # '~' at (1,2) with four distinct neighbours: on a slip, ``any`` runs one of the four
+    # actions (the chosen one included), ``other`` one of the three others
+    rows = [".....", ".S~.G", "....."]
+    s, neighbours = 7, {UP: 2, DOWN: 12, LEFT: 6, RIGHT: 8}
+    mdps = {to: load_inline(rows, slip=slip, slip_to=to) for to in ("any", "other")}
+    want = {"any": (1 - slip + slip / 4, slip / 4), "other": (1 - slip, slip / 3)}
+    for to, mdp in mdps.items():
+        assert_well_formed(mdp)
+        chosen_p, other_p = want[to]
+        for a, intended in neighbours.items():
+            got = {nxt: p for (nxt, _, _), p in outcomes(mdp, s, a).items()}
+            assert got.get(intended, 0.0) == pytest.approx(chosen_p, abs=1e-12), (to, a)
+            for b, other in neighbours.items():
+                if b != a:
+                    assert got[other] == pytest.approx(other_p, abs=1e-12), (to, a, b)
+            assert sum(got.values()) == pytest.approx(1.0)
+        # only the '~' cell differs between the two
+        for cell in range(mdp.n_states):
+            if cell != s:
+                for a in range(4):
+                    assert outcomes(mdp, cell, a) == outcomes(mdps["any"], cell, a)
+    if slip == 1.0:  # 'other' never runs the chosen action: three outcomes, not four
+        assert mdps["other"].n_outcomes[s].tolist() == [3, 3, 3, 3]
+    # the kernels read the same arrays as the solver: their cumulative rows are these
+    kmdp = kernel_mdp(mdps["other"])
+    used = np.arange(kmdp.cum_prob.shape[2]) < kmdp.n_outcomes[s, :, None]
+    np.testing.assert_allclose(
+        kmdp.cum_prob[s][used], np.cumsum(mdps["other"].prob[s], axis=1)[used], atol=1e-12
+    )
+    np.testing.assert_array_equal(kmdp.next_state, mdps["other"].next_state)
+
+
+def test_slip_to_reaches_the_compiled_env_from_a_spec():
+    named = EnvSpec(id="cliff1-stochastic", slip_to="other", slip=0.4).mdp()
+    direct = load_env("cliff1-stochastic", slip=0.4, slip_to="other")
+    np.testing.assert_array_equal(named.prob, direct.prob)
+    s = 0 * 10 + 7  # (0, 7) is '~' with four distinct neighbours
+    got = {nxt: p for (nxt, _, _), p in outcomes(named, s, RIGHT).items()}
+    assert got == pytest.approx({8: 0.6, 6: 0.4 / 3, 17: 0.4 / 3, 7: 0.4 / 3})
+    inline = EnvSpec(name="m", map=[".....", ".S~.G", "....."], slip_to="other").mdp()
+    assert inline.prob[7, UP].max() == pytest.approx(1 - 0.1)  # the default slip, 0.1
+    # the default is 'any'
+    assert EnvSpec(id="cliff1-stochastic").resolve().slip_to == "any"
+    plain = EnvSpec(id="cliff1-stochastic").mdp()
+    assert plain.prob[s, RIGHT].max() == pytest.approx(0.925)
+
+
+def test_slip_to_on_a_map_without_tilde_cells_is_an_error():
+    with pytest.raises(ValueError, match="no stochastic"):
+        load_env("cliff1", slip_to="other")
+    with pytest.raises(ValueError, match="no stochastic"):
+        EnvSpec(id="cliff1", slip_to="other")
+    with pytest.raises(ValueError, match="only to grid maps"):
+        EnvSpec(id="FrozenLake-v1", slip_to="other")
+    with pytest.raises(MapError, match="slip_to"):
+        load_inline(["S~G"], slip_to="sideways")
 
 
 def test_cum_prob_ends_at_exactly_one_despite_rounding():

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -94,6 +95,28 @@ def test_slip_does_not_change_the_cells():
     assert other.rows == generate(spec).rows
     assert other.slip == 0.5
     assert other.name == spec.name + "-slip0.50"
+
+
+def test_slip_and_slip_to_of_a_random_map_env_change_its_dynamics_not_its_cells():
+    from sensecost.envs import load_env
+    from sensecost.envs.spec import EnvSpec
+
+    name = "random-8x10-p0.20-s0.30-seed7"
+    grid = generate(parse_random_id(name))
+    assert grid.slip_to == "any"
+    spec = EnvSpec(id=name, slip=0.4, slip_to="other")
+    mdp = spec.mdp()
+    assert mdp.grid == grid.rows
+    np.testing.assert_array_equal(mdp.prob, load_env(name, slip=0.4, slip_to="other").prob)
+    tilde = np.flatnonzero(mdp.stochastic)
+    assert len(tilde) > 0
+    # 'other': the chosen action runs with 1 - slip exactly (where no two moves merge)
+    chosen = mdp.prob[tilde].max(axis=2)
+    assert np.any(np.isclose(chosen, 0.6)) and np.all(chosen >= 0.6 - 1e-12)
+    default = EnvSpec(id=name).mdp()
+    assert np.any(np.isclose(default.prob[tilde].max(axis=2), 1 - 0.1 + 0.1 / 4))
+    # the env's identity, and so its seeds, ignore slip and slip_to
+    assert spec.identity() == EnvSpec(id=name).identity()
 
 
 def test_generate_returns_the_first_reachable_attempt():

@@ -62,9 +62,13 @@ def test_jobs_and_backends_give_bit_identical_runs(tmp_path, dask_scheduler):
     keys = {t.key for t in expand(load_spec(spec))}
     one = _run(spec, tmp_path, "jobs1", "--jobs", 1)
     assert set(one) == keys and len(keys) == N_RUNS
+    # not trivially equal: the runs themselves differ (agents, envs and seeds)
+    assert len({run["train.steps"].tobytes() for run in one.values()}) == N_RUNS
     two = _run(spec, tmp_path, "jobs2", "--jobs", 2)
+    threads = _run(spec, tmp_path, "threads", "--backend", "threads", "--jobs", 2)
     dask = _run(spec, tmp_path, "dask", "--backend", "dask", "--scheduler", dask_scheduler)
     assert_same_runs(two, one)
+    assert_same_runs(threads, one)
     assert_same_runs(dask, one)
 
 
@@ -92,4 +96,4 @@ def test_scheduler_without_dask_backend_is_a_usage_error(tmp_path):
     assert "--scheduler needs --backend dask" in result.output
     result = cli("run", spec, "--backend", "ray", "--cache", tmp_path / "c", "--out", tmp_path)
     assert result.exit_code == 2
-    assert "--backend must be 'loky' or 'dask'" in result.output
+    assert "--backend must be" in result.output and "'ray'" in result.output

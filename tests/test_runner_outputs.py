@@ -1,5 +1,5 @@
-"""What a run leaves in OUT/<name>/ (manifest, tidy tables, the printed summary), and the
-sweep-all and list commands."""
+"""What a run leaves in OUT/<name>/ (manifest, runs.csv, the per-episode data, the printed
+summary), and the sweep-all and list commands."""
 
 import json
 import platform
@@ -18,16 +18,13 @@ from sensecost.runner import load_spec, store
 from sensecost.runner.matrix import expand
 
 SPEC = TINY_SPEC.replace("[cliff1, zigzag1-stochastic]", "[cliff1, cliff2]")
-RUN_COLUMNS = [
-    "point",
-    "env",
-    "agent",
-    "seed",
+EPISODE_COLUMNS = [
     "episode",
     "ext_return",
     "total_return",
     "steps",
     "decisions",
+    "observations",
     "outcome",
 ]
 
@@ -64,11 +61,13 @@ def test_manifest(ran):
     assert versions["numpy"] == np.__version__
     assert versions["numba"] == numba.__version__
     assert versions["sensecost"] == sensecost.__version__
-    git = manifest["git"]
-    assert set(git) == {"commit", "dirty"}
-    if git["commit"] is not None:  # None only when not run from a git checkout
-        assert re.fullmatch(r"[0-9a-f]{40}", git["commit"])
-        assert isinstance(git["dirty"], bool)
+    # provenance: the commit that computed each run (None only outside a git checkout)
+    commits = manifest["provenance"]["computed_by"]
+    assert sum(commits.values()) == len({t.key for t in tasks})
+    for entry in manifest["runs"]:
+        if entry["commit"] is not None:
+            assert re.fullmatch(r"[0-9a-f]{40}", entry["commit"])
+            assert isinstance(entry["dirty"], bool)
     assert isinstance(manifest["command"], list) and manifest["command"]
     started = datetime.fromisoformat(manifest["started"])
     finished = datetime.fromisoformat(manifest["finished"])
@@ -80,22 +79,27 @@ def test_manifest(ran):
             task.agent,
             task.seed_index,
         )
-        assert entry["key"] == task.key and entry["status"] == "computed"
+        assert entry["key"] == task.key and entry["status"] == "stored"
         assert isinstance(entry["wall_seconds"], float) and entry["wall_seconds"] > 0
 
 
-def test_runs_csv_has_one_row_per_run_and_episode(ran):
+def test_episodes_file_has_one_row_per_run_and_episode(ran):
     _, out, tasks, results, _ = ran
+    episodes = pd.read_parquet(out / "episodes.parquet")
+    assert list(episodes.columns[-len(EPISODE_COLUMNS) :]) == EPISODE_COLUMNS
+    assert list(episodes.columns[:2]) == ["point", "env"]
+    assert len(episodes) == 8 * 30
     runs = pd.read_csv(out / "runs.csv", keep_default_na=False)
-    assert list(runs.columns) == RUN_COLUMNS
-    assert len(runs) == 8 * 30
+    assert len(runs) == 8  # one row per run
     for t in tasks:
-        rows = runs[(runs.env == t.env) & (runs.agent == t.agent) & (runs.seed == t.seed_index)]
+        rows = episodes[
+            (episodes.env == t.env) & (episodes.agent == t.agent) & (episodes.seed == t.seed_index)
+        ]
         train = results[t.key].train
         assert list(rows.episode) == list(range(1, 31))
         assert set(rows.point) == {""}
-        np.testing.assert_allclose(rows.ext_return, train.ext_return, rtol=1e-5, atol=1e-9)
-        np.testing.assert_allclose(rows.total_return, train.total_return, rtol=1e-5, atol=1e-9)
+        np.testing.assert_array_equal(rows.ext_return, train.ext_return)
+        np.testing.assert_array_equal(rows.total_return, train.total_return)
         assert list(rows.steps) == list(train.steps)
         assert list(rows.decisions) == list(train.decisions)
         assert list(rows.outcome) == list(train.outcome)
@@ -103,8 +107,8 @@ def test_runs_csv_has_one_row_per_run_and_episode(ran):
 
 def test_evals_csv_has_one_row_per_run_and_evaluation_point(ran):
     _, out, tasks, results, _ = ran
-    evals = pd.read_csv(out / "evals.csv", keep_default_na=False)
-    assert list(evals.columns[:5]) == ["point", "env", "agent", "seed", "episode"]
+    evals = pd.read_parquet(out / "evals.parquet")
+    assert list(evals.columns[:2]) == ["point", "env"] and "episode" in evals.columns
     assert len(evals) == 8 * 3  # after episodes 10, 20 and 30
     for t in tasks:
         rows = evals[(evals.env == t.env) & (evals.agent == t.agent) & (evals.seed == t.seed_index)]
@@ -112,7 +116,7 @@ def test_evals_csv_has_one_row_per_run_and_evaluation_point(ran):
         assert list(rows.episode) == list(r.eval_after) == [10, 20, 30]
         np.testing.assert_allclose(rows.ext_return, r.eval.ext_return.mean(axis=1), atol=1e-6)
         np.testing.assert_allclose(rows.steps, r.eval.steps.mean(axis=1), rtol=1e-5)
-        np.testing.assert_allclose(rows.success_rate, (r.eval.outcome == GOAL).mean(axis=1))
+        np.testing.assert_allclose(rows.success, (r.eval.outcome == GOAL).mean(axis=1))
 
 
 def test_summary_table_is_printed_at_the_end(ran):
@@ -176,7 +180,9 @@ def test_list_shows_complete_partial_and_missing(tmp_path, monkeypatch):
     write_spec(tmp_path / "exp", "name: broken\nenvs: []\n", "e.yaml")
     common = ["--cache", "cache", "--out", "out"]
     assert cli("sweep", "exp/a.yaml", "-j", 1, *common).exit_code == 0  # complete
-    assert cli("run", "exp/c.yaml", "-j", 1, "--seeds", 1, *common).exit_code == 0  # 1 of 2
+    # 1 of 2 seeds: a quick run writes to its own folder, not to out/plain
+    assert cli("run", "exp/c.yaml", "-j", 1, "--seeds", 1, *common).exit_code == 0
+    assert (tmp_path / "out" / "plain+seeds=1" / "manifest.json").exists()
 
     result = cli("list", "exp", *common)
     assert result.exit_code == 0, result.output
@@ -194,9 +200,16 @@ def test_list_shows_complete_partial_and_missing(tmp_path, monkeypatch):
         "complete",
         "out/alpha-grid",
     ]
-    assert cells(rows["exp/c.yaml"]) == ["exp/c.yaml", "plain", "2", "1", "partial", "out/plain"]
+    assert cells(rows["exp/c.yaml"]) == ["exp/c.yaml", "plain", "2", "1", "partial", "-"]
     assert cells(rows["exp/d.yaml"]) == ["exp/d.yaml", "never", "2", "0", "missing", "-"]
     assert "invalid" in rows["exp/e.yaml"]
+
+    # the whole spec run: its own folder now exists and is listed
+    assert cli("run", "exp/c.yaml", "-j", 1, *common).exit_code == 0
+    rows = {
+        ln.split()[1]: ln for ln in cli("list", "exp", *common).stdout.splitlines() if "exp/" in ln
+    }
+    assert cells(rows["exp/c.yaml"]) == ["exp/c.yaml", "plain", "2", "2", "complete", "out/plain"]
 
     missing_dir = cli("list", "nowhere", *common)
     assert missing_dir.exit_code == 2 and "no such folder" in flat(missing_dir.stderr)
@@ -220,6 +233,28 @@ def test_tidy_tables_follow_relabelled_sweep_points(tmp_path):
     manifest = json.loads((out / "relabel" / "manifest.json").read_text())
     labels = [p["label"] for p in manifest["sweep_points"]]
     assert labels[0] == "cost=0,k_max=1"
-    for name in ("runs", "evals", "final"):
-        table = pd.read_csv(out / "relabel" / f"{name}.csv")
+    for name in ("runs.csv", "summary.csv", "curves.csv", "episodes.parquet", "evals.parquet"):
+        path = out / "relabel" / name
+        table = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
         assert sorted(set(table.point)) == sorted(labels), name
+
+
+def test_overridden_runs_write_to_their_own_folder(tmp_path):
+    """--episodes and --seeds are overrides: the results go to <name>+episodes=N+seeds=M/,
+    so a quick look never overwrites (or passes for) the spec's own results."""
+    spec = write_spec(tmp_path, SPEC)
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    quick = cli("run", spec, "-j", 1, "--episodes", 5, "--seeds", 1, "--cache", cache, "--out", out)
+    assert quick.exit_code == 0, quick.output
+    folder = out / "tiny+episodes=5+seeds=1"
+    assert sorted(p.name for p in out.iterdir()) == [folder.name]
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["overrides"] == {"episodes": 5, "seeds": 1}
+    assert manifest["spec"]["episodes"] == 5 and manifest["seeds"] == [0]
+    assert len(pd.read_csv(folder / "runs.csv")) == 4  # one row per run
+    assert len(pd.read_parquet(folder / "episodes.parquet")) == 4 * 5
+    # the spec as written goes to its own name, beside the quick run
+    full = cli("run", spec, "-j", 1, "--cache", cache, "--out", out)
+    assert full.exit_code == 0, full.output
+    assert json.loads((out / "tiny" / "manifest.json").read_text())["overrides"] == {}
+    assert json.loads((folder / "manifest.json").read_text()) == manifest  # untouched

@@ -1,16 +1,20 @@
-"""Real processes: Ctrl-C keeps finished runs and a rerun finishes the rest; two processes
-on the same cache at once both succeed and leave a cache that equals a single run."""
+"""Real processes: Ctrl-C stops a real ``sensecost run`` within a second and keeps every
+finished run (exit 130), and a rerun finishes the rest; killing a worker of a real command
+costs that run only (exit 1, the manifest is written); two processes on the same cache at
+once both succeed and leave a cache that equals a single run."""
 
 import json
 import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
+import pytest
 from _runner_helpers import (
     SENSECOST,
+    TINY_SPEC,
     assert_same_runs,
-    cli,
     flat,
     snapshot,
     stored_keys,
@@ -19,97 +23,127 @@ from _runner_helpers import (
 )
 
 from sensecost.runner import load_spec
+from sensecost.runner.execute import execute
 from sensecost.runner.matrix import expand
 
-# The goal is walled off, so every episode runs to the time limit and each run costs the
-# same: 2 envs x 4 sweep points x 4 seeds = 32 runs, each 2.4M env steps (well under a second).
-SLOW_SWEEP = """\
+#: A legal slow spec: on a 40-cell corridor a random walk (epsilon 1 throughout) needs
+#: about 1,600 steps to the goal, so each of the 8 runs takes about a tenth of a second.
+SLOW = """\
 name: slow
-episodes: 600
+episodes: 1500
 seeds: 4
 max_steps: 4000
-eval: {every: 300, episodes: 2, final_episodes: 4, trajectory_episodes: 1}
+epsilon: {start: 1.0, decay: const}
+eval: {every: 0, episodes: 1, final_episodes: 2, trajectory_episodes: 0}
 envs:
-  - {name: boxed, map: ["S.....#G", "......##"]}
-  - {name: boxed-stochastic, map: ["S..~~~#G", "...~~~##"], slip: 0.3}
+  - {name: corridor, map: ["S.......................................G"]}
 agents:
+  q: {kind: q}
   ours: {kind: skip, k_max: 3}
-sweep:
-  agents.ours.cost: [0, 0.01, 0.02, 0.05]
 """
 
 
-def _wait_for_some_runs(cache, total, proc, timeout=60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        n = len(stored_keys(cache))
-        if 2 <= n < total:
-            return n
-        assert n < total, "every run finished before the interrupt; make the runs slower"
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.01)
-    raise AssertionError("no run was stored in time")
-
-
-def test_ctrl_c_keeps_finished_runs_and_a_rerun_finishes_the_rest(tmp_path):
-    spec = write_spec(tmp_path, SLOW_SWEEP)
-    cache, out = tmp_path / "cache", tmp_path / "out"
-    keys = {t.key for t in expand(load_spec(spec))}
-    total = len(keys)
-    assert total == 32
-
-    args = ["sweep", str(spec), "--jobs", "2", "--cache", str(cache), "--out", str(out)]
-    proc = subprocess.Popen(
-        [*SENSECOST, *args],
-        start_new_session=True,
+def _start(args):
+    return subprocess.Popen(
+        [*SENSECOST, *map(str, args)],
+        start_new_session=True,  # its own process group, as a shell gives a command
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def _wait_for_stored(cache: Path, proc, at_least: int, timeout: float = 60.0) -> int:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        n = len(stored_keys(cache)) if cache.exists() else 0
+        if n >= at_least:
+            return n
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.005)
+    raise AssertionError("no run was stored in time")
+
+
+def _children(pid: int) -> list[int]:
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(c) for c in path.read_text().split()] if path.exists() else []
+
+
+def _finish(proc, timeout=60):
     try:
-        _wait_for_some_runs(cache, total, proc)
-        os.killpg(proc.pid, signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        return proc.communicate(timeout=timeout)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_ctrl_c_stops_within_a_second_and_keeps_finished_runs(tmp_path, jobs):
+    spec = write_spec(tmp_path, SLOW)
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    tasks = expand(load_spec(spec))
+    keys = {t.key for t in tasks}
+    args = ["run", spec, "--jobs", jobs, "--cache", cache, "--out", out]
+    proc = _start(args)
+    try:
+        _wait_for_stored(cache, proc, at_least=1)
+        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+        sent = time.monotonic()
+        proc.wait(timeout=30)
+        elapsed = time.monotonic() - sent
+    finally:
+        stdout, stderr = _finish(proc)
     assert proc.returncode == 130, stdout + stderr
+    assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
     assert "Traceback" not in stdout + stderr
     assert "every finished run is kept in the cache" in flat(stderr)
     kept = stored_keys(cache)
-    assert 0 < len(kept) < total
-    assert kept <= keys
-    assert not tmp_files(cache, out)
+    assert 0 < len(kept) < len(keys) and kept <= keys
     assert set(snapshot(cache)) == kept  # every kept file loads whole
+    assert not tmp_files(cache, out)
     manifest = json.loads((out / "slow" / "manifest.json").read_text())
     assert manifest["interrupted"] is True
     assert manifest["counts"]["stored"] == len(kept)
 
-    # the same command again computes exactly the missing runs
-    rerun = cli(*args)
-    assert rerun.exit_code == 0, rerun.output
-    assert f"{total - len(kept)} computed, {len(kept)} cached, 0 failed" in flat(rerun.output)
-    assert stored_keys(cache) == keys
-    assert not tmp_files(cache, out)
-
-    # and the cache equals that of an uninterrupted run
+    # a rerun computes exactly the missing runs, and the cache then equals that of an
+    # uninterrupted run with other jobs
+    rerun = execute(tasks, cache=cache, jobs=jobs)
+    assert rerun.count("computed") == len(keys) - len(kept) and not rerun.failed
+    assert rerun.count("cached") == len(kept)
     ref_cache = tmp_path / "ref-cache"
-    ref = cli("sweep", spec, "--jobs", 2, "--cache", ref_cache, "--out", tmp_path / "ref-out")
-    assert ref.exit_code == 0, ref.output
+    assert not execute(tasks, cache=ref_cache, jobs=3 - jobs).failed
     assert_same_runs(snapshot(cache), snapshot(ref_cache))
-    assert (out / "slow" / "runs.csv").read_bytes() == (
-        tmp_path / "ref-out" / "slow" / "runs.csv"
-    ).read_bytes()
 
 
-CONCURRENT = SLOW_SWEEP.replace("seeds: 4", "seeds: 2").replace("[0, 0.01, 0.02, 0.05]", "[0]")
+def test_killing_a_worker_of_a_real_command_costs_only_its_run(tmp_path):
+    spec = write_spec(tmp_path, SLOW)
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    keys = {t.key for t in expand(load_spec(spec))}
+    proc = _start(["run", spec, "--jobs", 2, "--cache", cache, "--out", out])
+    try:
+        _wait_for_stored(cache, proc, at_least=1)
+        workers = _children(proc.pid)
+        assert len(workers) == 2, workers
+        os.kill(workers[0], signal.SIGKILL)
+    finally:
+        stdout, stderr = _finish(proc)
+    assert proc.returncode == 1, stdout + stderr
+    assert "Traceback" not in stdout + stderr
+    text = flat(stderr)
+    assert f"WorkerDied: the worker process computing this run (pid {workers[0]})" in text
+    assert "SIGKILL" in text and "1 run(s) failed" in text
+    assert f"{len(keys) - 1} computed, 0 cached, 1 failed" in flat(stdout)
+    assert len(stored_keys(cache)) == len(keys) - 1
+    manifest = json.loads((out / "slow" / "manifest.json").read_text())
+    assert manifest["counts"]["failed"] == 1
+    assert manifest["counts"]["stored"] == len(keys) - 1
 
 
 def test_two_processes_on_the_same_cache(tmp_path):
-    spec = write_spec(tmp_path, CONCURRENT)
+    spec = write_spec(tmp_path, SLOW.replace("seeds: 4", "seeds: 2"))
     cache, out = tmp_path / "cache", tmp_path / "out"
-    args = ["sweep", str(spec), "-j", "1", "--cache", str(cache), "--out", str(out)]
+    args = ["run", str(spec), "-j", "1", "--cache", str(cache), "--out", str(out)]
     procs = [
         subprocess.Popen(
             [*SENSECOST, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -123,11 +157,27 @@ def test_two_processes_on_the_same_cache(tmp_path):
     assert not tmp_files(cache, out)
 
     ref_cache = tmp_path / "ref-cache"
-    ref = cli("sweep", spec, "-j", 1, "--cache", ref_cache, "--out", tmp_path / "ref-out")
-    assert ref.exit_code == 0, ref.output
+    assert not execute(expand(load_spec(spec)), cache=ref_cache, jobs=1).failed
     assert len(stored_keys(ref_cache)) == 4
     assert_same_runs(snapshot(cache), snapshot(ref_cache))  # every file loads and is equal
 
     manifest = json.loads((out / "slow" / "manifest.json").read_text())
     assert manifest["command"][1:] == args  # the command line of the process that wrote it
     assert manifest["counts"]["stored"] == 4
+
+
+def test_processes_threads_and_one_job_give_bit_identical_runs(tmp_path):
+    """The backends of this machine (test_runner_backends.py checks Dask)."""
+    tasks = expand(load_spec(write_spec(tmp_path, TINY_SPEC)))
+    caches = {}
+    for label, jobs, backend in [
+        ("one", 1, "processes"),
+        ("two", 2, "processes"),
+        ("threads", 2, "threads"),
+    ]:
+        caches[label] = tmp_path / label
+        report = execute(tasks, cache=caches[label], jobs=jobs, backend=backend)
+        assert report.count("computed") == len(tasks) and not report.failed
+    one = snapshot(caches["one"])
+    assert_same_runs(snapshot(caches["two"]), one)
+    assert_same_runs(snapshot(caches["threads"]), one)

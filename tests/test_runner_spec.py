@@ -4,11 +4,13 @@ import json
 
 import numpy as np
 import pytest
-from _runner_helpers import EXAMPLE_SPEC, cli, stored_keys, write_spec
+from _runner_helpers import EXAMPLE_SPEC, cli, flat, stored_keys, write_spec
 
-from sensecost.runner import load_spec
-from sensecost.runner.compute import compute_run, env_from_config
+from sensecost import KERNEL_VERSION
+from sensecost.runner import SpecError, load_spec
+from sensecost.runner.compute import compute_run
 from sensecost.runner.matrix import expand
+from sensecost.runner.spec import RunConfig
 from sensecost.seeding import run_seed_sequence
 
 MINIMAL = """\
@@ -46,7 +48,9 @@ def test_example_spec_runs_end_to_end(tmp_path):
     assert "16 computed, 0 cached, 0 failed" in result.output
     keys = {t.key for t in expand(load_spec(spec, episodes=20, seeds=2))}
     assert stored_keys(cache) == keys
-    assert (out / "cliff" / "manifest.json").exists()
+    # a quick run writes to its own folder, never into the spec's results/cliff/
+    assert (out / "cliff+episodes=20+seeds=2" / "manifest.json").exists()
+    assert not (out / "cliff").exists()
 
 
 def test_defaults_are_the_thesis_values(tmp_path):
@@ -63,14 +67,21 @@ def test_defaults_are_the_thesis_values(tmp_path):
     tasks = expand([point])
     assert len(tasks) == 20
     config = tasks[0].config
-    assert config["episodes"] == 10_000
-    assert config["env"]["max_steps"] == 100
-    agent = config["agent"]
-    assert (agent["kind"], agent["k_max"], agent["gamma"], agent["alpha"]) == ("skip", 7, 1.0, 0.1)
-    assert agent["epsilon"] == {"start": 1.0, "end": 0.0, "decay": "linear"}
-    assert config["eval"]["every"] == 100
-    assert config["eval"]["episodes"] == 10
-    assert config["eval"]["final_episodes"] == 100
+    assert isinstance(config, RunConfig)
+    assert config.episodes == 10_000
+    assert config.env.max_steps == 100
+    agent = config.agent
+    assert (agent.kind, agent.k_max, agent.gamma, agent.alpha) == ("skip", 7, 1.0, 0.1)
+    assert agent.epsilon.model_dump() == {"start": 1.0, "end": 0.0, "decay": "linear"}
+    # the readings' defaults: the thesis' literal reading (eq. 3.1)
+    assert (agent.cost, agent.cost_mode, agent.cost_in_q) == (0.01, "skip_reward", False)
+    assert (agent.skip_bootstrap, agent.k_ties) == ("q", "random")
+    assert config.env.slip_to == "any"
+    assert config.eval.every == 100
+    assert config.eval.episodes == 10
+    assert config.eval.final_episodes == 100
+    # the cache key is the canonical dump with the kernel version
+    assert tasks[0].key == config.key(KERNEL_VERSION) != config.key("another-kernel")
 
 
 def test_agent_overrides_reach_the_resolved_config(tmp_path):
@@ -85,11 +96,14 @@ agents:
   tuned: {kind: q, gamma: 0.5, alpha: 0.05, epsilon: {start: 0.3, end: 0.2, decay: const}}
 """
     tasks = tasks_of(tmp_path, text, seeds=1)
-    by_agent = {t.agent: t.config["agent"] for t in tasks}
-    assert (by_agent["base"]["gamma"], by_agent["base"]["alpha"]) == (0.9, 0.2)
-    assert by_agent["base"]["epsilon"] == {"start": 0.8, "end": 0.1, "decay": "linear"}
-    assert (by_agent["tuned"]["gamma"], by_agent["tuned"]["alpha"]) == (0.5, 0.05)
-    assert by_agent["tuned"]["epsilon"] == {"start": 0.3, "end": 0.2, "decay": "const"}
+    by_agent = {t.agent: t.config.agent for t in tasks}
+    assert (by_agent["base"].gamma, by_agent["base"].alpha) == (0.9, 0.2)
+    assert by_agent["base"].epsilon.model_dump() == {"start": 0.8, "end": 0.1, "decay": "linear"}
+    assert (by_agent["tuned"].gamma, by_agent["tuned"].alpha) == (0.5, 0.05)
+    assert by_agent["tuned"].epsilon.model_dump() == {"start": 0.3, "end": 0.2, "decay": "const"}
+    # and reach the kernel
+    params = by_agent["tuned"].kernel_params(100)
+    assert (params.gamma, params.alpha) == (0.5, 0.05)
     # an override is part of what the run computes, so it has its own cache key
     assert len({t.key for t in tasks}) == 2
 
@@ -99,7 +113,7 @@ def test_env_overrides_of_max_steps_and_slip(tmp_path):
 name: envover
 max_steps: 100
 envs:
-  - {id: cliff1-stochastic, max_steps: 7, slip: 0.5}
+  - {id: cliff1-stochastic, max_steps: 16, slip: 0.5}
   - cliff1
 agents:
   q: {kind: q}
@@ -107,18 +121,20 @@ agents:
     tasks = tasks_of(tmp_path, text, seeds=1, episodes=20)
     by_env = {t.env: t for t in tasks}
     over, plain = by_env["cliff1-stochastic"].config, by_env["cliff1"].config
-    assert (over["env"]["max_steps"], over["env"]["slip"]) == (7, 0.5)
-    assert (plain["env"]["max_steps"], plain["env"]["slip"]) == (100, None)
+    assert (over.env.max_steps, over.env.slip) == (16, 0.5)
+    # resolved: the map's own slip (a deterministic map's is 0)
+    assert (plain.env.max_steps, plain.env.slip) == (100, 0.0)
 
     # slip 0.5: from a '~' cell the chosen action is taken with 1 - 0.5 + 0.5/4
-    mdp = env_from_config(over["env"])
+    mdp = over.env.mdp()
     cell = int(np.flatnonzero(mdp.stochastic)[0])
     assert mdp.prob[cell].max(axis=1) == pytest.approx(np.full(4, 0.625))
-    # the time limit applies to the run
+    # the time limit applies to the run (15 steps is the shortest path: a shorter limit
+    # would be rejected at validation)
     result = compute_run(over)
-    assert result.train.steps.max() <= 7
-    assert result.final.steps.max() <= 7
-    assert compute_run(plain).train.steps.max() > 7
+    assert result.train.steps.max() <= 16
+    assert result.final.steps.max() <= 16
+    assert compute_run(plain).train.steps.max() > 16
 
 
 def test_inline_custom_map(tmp_path):
@@ -132,8 +148,8 @@ agents:
 """
     (task,) = tasks_of(tmp_path, text, seeds=1, episodes=20)
     assert task.env == "corridor"
-    assert task.config["env"]["map"] == ["S...G", "P.#.P"]
-    mdp = env_from_config(task.config["env"])
+    assert task.config.env.map == ["S...G", "P.#.P"]
+    mdp = task.config.env.mdp()
     assert mdp.grid == ("S...G", "P.#.P")
     assert mdp.n_states == 10
     result = compute_run(task.config)
@@ -152,12 +168,12 @@ agents:
     tasks = tasks_of(tmp_path, text, seeds=1, episodes=20)
     by_env = {t.env: t for t in tasks}
     assert set(by_env) == {"FrozenLake-v1", "slippery-lake"}
-    env = by_env["FrozenLake-v1"].config["env"]
-    assert env["gym_kwargs"] == {"is_slippery": False}
-    mdp = env_from_config(env)
+    env = by_env["FrozenLake-v1"].config.env
+    assert env.gym_kwargs == {"is_slippery": False}
+    mdp = env.mdp()
     assert mdp.n_states == 16 and mdp.n_actions == 4
     assert np.all(mdp.n_outcomes == 1)  # is_slippery false: deterministic moves
-    slippery = env_from_config(by_env["slippery-lake"].config["env"])
+    slippery = by_env["slippery-lake"].config.env.mdp()
     assert slippery.n_outcomes.max() == 3  # the default slippery lake
     assert len(compute_run(by_env["FrozenLake-v1"].config).train.steps) == 20
 
@@ -168,7 +184,7 @@ def test_seeds_as_an_explicit_list(tmp_path):
     assert point.spec.seed_indices == [3, 11]
     tasks = expand([point])
     assert [t.seed_index for t in tasks] == [3, 11]
-    assert [t.config["seed"]["index"] for t in tasks] == [3, 11]
+    assert [t.config.seed_index for t in tasks] == [3, 11]
 
 
 def test_seeds_depend_on_run_identity_only(tmp_path):
@@ -185,20 +201,124 @@ def test_seeds_depend_on_run_identity_only(tmp_path):
     ident_a = {(t.env, t.agent, t.seed_index): t for t in a}
     ident_b = {(t.env, t.agent, t.seed_index): t for t in b}
     for ident, task in ident_a.items():
-        assert ident_b[ident].config == task.config
+        assert ident_b[ident].config.canonical() == task.config.canonical()
         assert ident_b[ident].key == task.key
-    # and every identity has its own seed (not root + i, not shared between runs)
-    states = {tuple(run_seed_sequence(**_seed_args(t.config["seed"])).generate_state(4)) for t in b}
-    assert len(states) == len(b)
+    # seeds come from (root seed, env identity, seed index): every (env, index) has its
+    # own stream (not root + i), and every agent on it shares that stream (common
+    # random numbers)
+    by_env_index: dict = {}
+    for t in b:
+        by_env_index.setdefault((t.env, t.seed_index), set()).add(_seed_state(t.config))
+    assert all(len(states) == 1 for states in by_env_index.values())
+    assert len({s for states in by_env_index.values() for s in states}) == 3 * 3
 
 
-def _seed_args(seed: dict) -> dict:
-    return {
-        "root_seed": seed["root"],
-        "env": seed["env"],
-        "agent": seed["agent"],
-        "index": seed["index"],
+def _seed_state(config: RunConfig) -> tuple:
+    seq = run_seed_sequence(config.root_seed, config.env.identity(), config.seed_index)
+    return tuple(seq.generate_state(4))
+
+
+def test_the_canonical_config_holds_no_label(tmp_path):
+    text = """\
+name: labels
+seeds: 1
+episodes: 5
+envs: [{id: cliff1, name: my-label-env}]
+agents:
+  my-label-agent: {kind: skip}
+"""
+    (task,) = tasks_of(tmp_path, text)
+    assert (task.env, task.agent) == ("my-label-env", "my-label-agent")
+    dump = json.dumps(task.config.canonical())
+    assert "my-label" not in dump
+    assert task.config.canonical()["seed"] == {
+        "root": 0,
+        "env": task.config.env.identity(),
+        "index": 0,
     }
+
+
+# --- validation of the new rules -----------------------------------------------------
+
+
+def _error(tmp_path, text) -> str:
+    with pytest.raises(SpecError) as info:
+        load_spec(write_spec(tmp_path, text))
+    return flat(str(info.value))
+
+
+def test_reading_options_reach_the_resolved_config_and_the_kernel(tmp_path):
+    text = """\
+name: readings
+seeds: 1
+envs: [{id: cliff1-stochastic, slip_to: other}]
+agents:
+  ours:
+    kind: skip
+    cost_mode: observation_cost
+    cost_in_q: true
+    skip_bootstrap: j_greedy
+    k_ties: largest
+"""
+    (task,) = tasks_of(tmp_path, text)
+    agent, env = task.config.agent, task.config.env
+    assert (agent.cost_mode, agent.cost_in_q) == ("observation_cost", True)
+    assert (agent.skip_bootstrap, agent.k_ties) == ("j_greedy", "largest")
+    params = agent.kernel_params(env.max_steps)
+    assert params.cost_in_q and params.k_ties_largest
+    # slip_to other: from a '~' cell the chosen action runs with 1 - slip, never more
+    mdp = env.mdp()
+    cell = int(np.flatnonzero(mdp.stochastic)[0])
+    assert mdp.prob[cell].max(axis=1) == pytest.approx(np.full(4, 1 - env.slip))
+    # every option is part of what the run computes: each one changes the key
+    plain = tasks_of(tmp_path / "plain", text.split("agents:")[0] + "agents: {ours: {kind: skip}}")
+    assert plain[0].key != task.key
+
+
+@pytest.mark.parametrize(
+    ("agent", "fragments"),
+    [
+        ("{kind: q, k_max: 3}", ["agents.q", "k_max applies only to kind 'skip' or 'temporl'"]),
+        ("{kind: fixed, skip_bootstrap: j_max}", ["skip_bootstrap applies only to kind"]),
+        ("{kind: temporl, cost: 0.1}", ["agents.q", "cost"]),
+        ("{kind: temporl, skip_updates: chosen}", ["agents.q", "skip_updates"]),
+        ("{kind: amrl, k_ties: largest}", ["k_ties applies only to kind"]),
+    ],
+)
+def test_fields_that_do_not_apply_to_the_kind_are_spec_errors(tmp_path, agent, fragments):
+    msg = _error(tmp_path, f"name: bad\nenvs: [cliff1]\nagents:\n  q: {agent}\n")
+    assert "line 4" in msg
+    for fragment in fragments:
+        assert fragment in msg
+
+
+def test_an_unreachable_goal_is_rejected_at_validation(tmp_path):
+    # cliff1's shortest path is 15 steps: a limit of 14 leaves every agent without a goal
+    msg = _error(tmp_path, "name: short\nmax_steps: 14\nenvs: [cliff1]\nagents: {q: {kind: q}}\n")
+    assert "'cliff1'" in msg and "no goal can be reached" in msg and "14" in msg
+    assert load_spec(
+        write_spec(
+            tmp_path / "ok", "name: ok\nmax_steps: 15\nenvs: [cliff1]\nagents: {q: {kind: q}}\n"
+        )
+    )
+    # an inline map whose goal is walled off, and an env-level limit, too
+    walled = "name: walled\nenvs: [{name: w, map: ['S#G']}]\nagents: {q: {kind: q}}\n"
+    assert "'w'" in _error(tmp_path / "w", walled)
+    env_limit = "name: e\nenvs: [{id: cliff2, max_steps: 16}]\nagents: {q: {kind: q}}\n"
+    assert "'cliff2'" in _error(tmp_path / "e", env_limit)
+
+
+def test_bad_gym_kwargs_are_rejected_at_validation(tmp_path):
+    text = """\
+name: lake
+envs:
+  - {id: FrozenLake-v1, gym_kwargs: {no_such_option: 1}}
+agents: {q: {kind: q}}
+"""
+    msg = _error(tmp_path, text)
+    assert "FrozenLake-v1" in msg and "no_such_option" in msg and "line 3" in msg
+    result = cli("validate", write_spec(tmp_path / "cli", text))
+    assert result.exit_code == 2 and "Traceback" not in result.output
 
 
 # --- sweeps --------------------------------------------------------------------------
@@ -240,8 +360,8 @@ def test_sweep_expands_to_the_cross_product(tmp_path):
         assert len({t.key for t in mine}) == 8  # within a point, every run is distinct
         for t in mine:
             if t.agent == "ours":
-                assert t.config["agent"]["k_max"] == p.values["agents.ours.k_max"]
-                assert t.config["agent"]["cost"] == p.values["agents.ours.cost"]
+                assert t.config.agent.k_max == p.values["agents.ours.k_max"]
+                assert t.config.agent.cost == p.values["agents.ours.cost"]
     # the swept agent's runs differ between every pair of points
     ours_keys = [t.key for t in tasks if t.agent == "ours"]
     assert len(set(ours_keys)) == len(ours_keys) == 16
@@ -262,13 +382,13 @@ def test_sweep_seeds_depend_on_identity_not_point(tmp_path):
     states = {}
     for ident, group in by_ident.items():
         assert len(group) == 4  # one per point
-        derived = {
-            tuple(run_seed_sequence(**_seed_args(t.config["seed"])).generate_state(4))
-            for t in group
-        }
+        derived = {_seed_state(t.config) for t in group}
         assert len(derived) == 1, ident
         states[ident] = derived.pop()
-    assert len(set(states.values())) == len(states)  # distinct identities, distinct seeds
+    # agents share the stream of their (env, seed index); (env, index) pairs do not
+    for (env, _, index), state in states.items():
+        assert state == states[(env, "q", index)]
+    assert len(set(states.values())) == 2 * 2
 
 
 def test_sweep_command_runs_every_point(tmp_path):

@@ -210,3 +210,27 @@ def test_damaged_bytes_anywhere_are_corrupt_or_harmless(done):
             assert_same_runs({key: run_arrays(result)}, {key: first[key]})
     path.write_bytes(data)
     assert outcomes["corrupt"] > outcomes["harmless"]
+
+
+def test_an_array_whose_bytes_fail_their_checksum_is_corrupt(tmp_path):
+    """A damaged array header that still parses (here it asks for a tenth of the rows)
+    must not be trusted: the member's bytes no longer match the zip's CRC-32."""
+    import numpy as np
+
+    from sensecost.agents import make_params, train_agent
+    from sensecost.envs import load_env
+
+    result = train_agent(load_env("cliff1"), make_params("skip"), episodes=30, seed=1)
+    cache, key = tmp_path / "cache", "ab" * 32
+    path = store.save_run(cache, key, result, {})
+    # the same arrays stored uncompressed, so that one header can be damaged in place
+    arrays = result.to_arrays()
+    arrays["meta"] = np.array(json.dumps({"key": key, "kernel_seconds": 0.0}))
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    assert store.load_run(cache, key)[0].tables["skip"].shape == (240, 7)  # intact: readable
+    data = path.read_bytes()
+    assert data.count(b"(240, 7)") == 1  # the skip table's shape in its .npy header
+    path.write_bytes(data.replace(b"(240, 7)", b"(24, 7) "))
+    with pytest.raises(store.CorruptRun):
+        store.load_run(cache, key)

@@ -1,4 +1,5 @@
-"""Exact dynamic programming with macro-actions (DESIGN section 6, sensecost.solve)."""
+"""Exact dynamic programming with macro-actions (sensecost.solve;
+docs/design.md#exact-solutions)."""
 
 import itertools
 import json
@@ -420,7 +421,7 @@ def _grid_outcomes(rows, slip, pos, a):
     """The outcomes of choosing action ``a`` at ``pos``: [(prob, pos', reward, done)].
 
     On a ``~`` cell the executed action is the chosen one with probability 1 - slip and
-    uniform over the 4 actions with probability slip (DESIGN section 3).
+    uniform over the 4 actions with probability slip (docs/design.md#environments).
     """
     if rows[pos[0]][pos[1]] != "~":
         return [(1.0, *_grid_step(rows, pos, a))]

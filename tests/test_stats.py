@@ -9,7 +9,6 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from sensecost.analysis import stats
-from sensecost.envs.actions import FAIL, GOAL, TRUNCATED
 
 finite = st.floats(-100, 100, allow_nan=False, allow_infinity=False)
 
@@ -78,6 +77,31 @@ def test_bootstrap_ci_falls_back_to_percentile_when_bca_fails(no_warnings):
     # every jackknife IQM is 1, so BCa's acceleration is 0/0; the percentile interval works
     x = np.array([0.0] + [1.0] * 19)
     assert stats.bootstrap_ci(x, "iqm") == (1.0, 1.0)
+
+
+@pytest.mark.parametrize("statistic", ["mean", "iqm"])
+def test_bootstrap_ci_is_scipys_bca(statistic):
+    """The same resamples and formulas as scipy.stats.bootstrap(method="BCa")."""
+    from scipy import stats as sps
+
+    func = {"mean": np.mean, "iqm": stats.iqm}[statistic]
+    for n, seed in ((5, 0), (12, 1), (20, 2)):
+        x = np.random.default_rng(seed).normal(size=n) ** 2
+        ref = sps.bootstrap(
+            (x,), func, n_resamples=500, method="BCa", vectorized=True,
+            rng=np.random.default_rng(seed),
+        ).confidence_interval  # fmt: skip
+        got = stats.bootstrap_ci(x, statistic, n_resamples=500, seed=seed)
+        assert got == pytest.approx((ref.low, ref.high), rel=1e-9, abs=1e-12)
+
+
+def test_bootstrap_ci_of_columns_is_each_columns():
+    x = np.random.default_rng(5).normal(size=(9, 4))
+    x[:, 2] = 0.5  # a constant column: its value, twice
+    low, high = stats.bootstrap_ci(x, seed=7)
+    for m in range(4):
+        assert (low[m], high[m]) == pytest.approx(stats.bootstrap_ci(x[:, m], seed=7), rel=1e-12)
+    assert low[2] == high[2] == 0.5
 
 
 def test_bootstrap_ci_rejects_bad_input():
@@ -268,75 +292,6 @@ def test_speedup_interval_with_varied_seeds():
         stats.speedup(base, ours, SPEED_EPISODES - 100, 0.7)
 
 
-# ----------------------------------------------------------------------------- final_metrics
-
-
-def test_final_metrics_by_hand(no_warnings):
-    final = {
-        "ext_return": np.array([[1.0, 1.0], [1.0, -1.0]]),  # per seed: 1, 0
-        "total_return": np.array([[0.5, 0.5], [0.5, -1.5]]),
-        "steps": np.array([[15, 15], [20, 100]]),  # 15, 60
-        "decisions": np.array([[4, 6], [10, 20]]),  # 5, 15
-        "outcome": np.array([[GOAL, GOAL], [GOAL, FAIL]]),  # 1, 0.5
-    }
-    # 150 training episodes; the first 50 are different and must not count
-    early, late = slice(0, 50), slice(50, 150)
-    train = {k: np.zeros((2, 150)) for k in ("ext_return", "total_return", "steps", "decisions")}
-    train["outcome"] = np.full((2, 150), FAIL)
-    train["ext_return"][:, early] = -1.0
-    train["ext_return"][0, late] = 1.0  # seed 0: 1
-    train["ext_return"][1, late] = np.tile([1.0, 0.0], 50)  # seed 1: 0.5
-    train["decisions"][:, early] = 99
-    train["decisions"][0, late], train["decisions"][1, late] = 10, 30
-    train["steps"][:, early] = 99
-    train["steps"][0, late], train["steps"][1, late] = 20, 40
-    train["outcome"][0, late] = GOAL  # seed 0: 1
-    train["outcome"][1, late] = np.tile([GOAL, TRUNCATED], 50)  # seed 1: 0.5
-
-    out = stats.final_metrics(final, train)
-    # with two seeds a and b, a 95% bootstrap interval of the mean is (min, max)
-    expected = {
-        "n_seeds": 2.0,
-        "return_mean": 0.5,
-        "return_ci_low": 0.0,
-        "return_ci_high": 1.0,
-        "return_iqm": 0.5,
-        "success_rate": 0.75,
-        "success_ci_low": 0.5,
-        "success_ci_high": 1.0,
-        "decisions_mean": 10.0,
-        "decisions_ci_low": 5.0,
-        "decisions_ci_high": 15.0,
-        "steps_mean": 37.5,
-        "steps_ci_low": 15.0,
-        "steps_ci_high": 60.0,
-        "train_return_mean": 0.75,
-        "train_return_ci_low": 0.5,
-        "train_return_ci_high": 1.0,
-        "train_decisions_mean": 20.0,
-        "train_steps_mean": 30.0,
-        "train_success_rate": 0.75,
-    }
-    assert list(out) == list(expected)
-    assert out == pytest.approx(expected, abs=1e-12)
-    assert all(isinstance(v, float) for v in out.values())
-    # ``last`` counts from the end: all 150 training episodes
-    everything = stats.final_metrics(final, train, last=150)
-    seed0, seed1 = (-50 + 100) / 150, (-50 + 50) / 150
-    assert everything["train_return_mean"] == pytest.approx((seed0 + seed1) / 2)
-    seed0, seed1 = (50 * 99 + 100 * 10) / 150, (50 * 99 + 100 * 30) / 150
-    assert everything["train_decisions_mean"] == pytest.approx((seed0 + seed1) / 2)
-
-
-def test_final_metrics_of_one_seed(no_warnings):
-    final = {k: np.array([[1.0, 0.0]]) for k in ("ext_return", "steps", "decisions")}
-    final["outcome"] = np.array([[GOAL, FAIL]])
-    out = stats.final_metrics(final, final, last=1)
-    assert out["return_ci_low"] == out["return_mean"] == out["return_ci_high"] == 0.5
-    assert out["success_ci_low"] == out["success_ci_high"] == 0.5
-    assert out["train_return_mean"] == out["train_success_rate"] == 0.0
-
-
 # ----------------------------------------------------------------------------- tasks
 
 
@@ -404,3 +359,16 @@ def test_performance_profile_is_non_increasing(scores):
     for part in (profile.mean, profile.low, profile.high):
         assert np.all(np.diff(part) <= 0)
     assert np.all(profile.low <= profile.high)
+
+
+def test_curve_band_of_several_metrics_is_each_metrics():
+    rng = np.random.default_rng(4)
+    stack = rng.normal(size=(3, 5, 40))
+    both = stats.curve_band(stack, window=7, n_points=9, seed=2)
+    assert both.mean.shape == both.low.shape == (3, 9)
+    for m in range(3):
+        one = stats.curve_band(stack[m], window=7, n_points=9, seed=2)
+        np.testing.assert_array_equal(one.x, both.x)
+        np.testing.assert_allclose(one.mean, both.mean[m], rtol=1e-12)
+        np.testing.assert_allclose(one.low, both.low[m], rtol=1e-12)
+        np.testing.assert_allclose(one.high, both.high[m], rtol=1e-12)

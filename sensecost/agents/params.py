@@ -1,8 +1,8 @@
 """Agent settings as the kernels see them: one flat, typed record per run.
 
-Users never build these by hand: the spec model ``sensecost.runner.spec.AgentSpec``
-declares every field, its default and its documentation once, and its
-``kernel_params(max_steps)`` produces the record below. This module is the one place
+Users never build these by hand: the spec model ``sensecost.agents.spec.AgentSpec``
+declares every field, its default and its documentation once, and ``params_of`` turns a
+resolved one into the record below. This module is the one place
 the integer codes are defined, and it says which tables each kind learns.
 """
 
@@ -79,6 +79,31 @@ class KernelParams(NamedTuple):
     max_steps: int
     legacy_terminal: bool
     obs_cost: float
+
+
+def params_of(agent, max_steps: int) -> KernelParams:
+    """The KernelParams of a resolved ``AgentSpec`` on an env with time limit
+    ``max_steps``: the one place a config becomes kernel settings (its code is part of
+    the kernel version, ``sensecost.version``)."""
+    code = KIND_CODES[agent.kind]
+    return KernelParams(
+        kind=code,
+        k_max=agent.k_max if code == SKIP else 1,
+        fixed_k=agent.k if code == FIXED else 1,
+        cost=float(agent.cost),
+        cost_mode=COST_MODE_CODES[agent.cost_mode],
+        cost_in_q=bool(agent.cost_in_q),
+        skip_bootstrap=SKIP_BOOTSTRAP_CODES[agent.skip_bootstrap],
+        alpha=float(agent.alpha),
+        gamma=float(agent.gamma),
+        intermediate_updates=bool(agent.intermediate_updates) or code == AMRL,
+        skip_updates_all=agent.skip_updates == "all",
+        tie_random=agent.tie_break == "random",
+        k_ties_largest=agent.k_ties == "largest",
+        max_steps=int(max_steps),
+        legacy_terminal=bool(agent.legacy_terminal_updates),
+        obs_cost=float(agent.obs_cost),
+    )
 
 
 def table_shapes(p: KernelParams, n_states: int, n_actions: int) -> dict[str, tuple]:

@@ -16,15 +16,7 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from sensecost.agents.params import (
-    AMRL,
-    COST_MODE_CODES,
-    FIXED,
-    KIND_CODES,
-    SKIP,
-    SKIP_BOOTSTRAP_CODES,
-    KernelParams,
-)
+from sensecost.agents.params import KernelParams, params_of
 from sensecost.models import Probability, Strict
 
 #: Largest repetition count (k_max, k) a spec may ask for.
@@ -178,10 +170,15 @@ class AgentSpec(Strict):
             if self.kind not in kinds:
                 values[name] = type(self).model_fields[name].default
         values.update(KIND_VALUES.get(self.kind, {}))
-        if self.kind == "q" and self.cost_mode == "skip_reward":
-            # one step per decision: no step goes unobserved, so no intrinsic reward exists
-            # for Q to learn or not
-            values["cost_in_q"] = False
+        if self.kind == "q":
+            # One step per decision: an observed-only update is the one-step update, and no
+            # macro-step outlives the episode (nor is a terminal row of Q ever learned, so
+            # TempoRL's unmasked targets are the masked ones).
+            values["intermediate_updates"] = True
+            values["legacy_terminal_updates"] = False
+            if self.cost_mode == "skip_reward":
+                # no step goes unobserved, so there is no intrinsic reward to learn or not
+                values["cost_in_q"] = False
         values["gamma"] = self.gamma if self.gamma is not None else float(gamma)
         values["alpha"] = self.alpha if self.alpha is not None else float(alpha)
         values["epsilon"] = self.epsilon or epsilon or EpsilonSpec()
@@ -189,26 +186,7 @@ class AgentSpec(Strict):
 
     def kernel_params(self, max_steps: int) -> KernelParams:
         """The kernels' record of this agent on an env with time limit ``max_steps``."""
-        a = self if self.is_resolved else self.resolve()
-        code = KIND_CODES[a.kind]
-        return KernelParams(
-            kind=code,
-            k_max=a.k_max if code == SKIP else 1,
-            fixed_k=a.k if code == FIXED else 1,
-            cost=float(a.cost),
-            cost_mode=COST_MODE_CODES[a.cost_mode],
-            cost_in_q=bool(a.cost_in_q),
-            skip_bootstrap=SKIP_BOOTSTRAP_CODES[a.skip_bootstrap],
-            alpha=float(a.alpha),
-            gamma=float(a.gamma),
-            intermediate_updates=bool(a.intermediate_updates) or code == AMRL,
-            skip_updates_all=a.skip_updates == "all",
-            tie_random=a.tie_break == "random",
-            k_ties_largest=a.k_ties == "largest",
-            max_steps=int(max_steps),
-            legacy_terminal=bool(a.legacy_terminal_updates),
-            obs_cost=float(a.obs_cost),
-        )
+        return params_of(self if self.is_resolved else self.resolve(), max_steps)
 
     def objective(self) -> dict[str, Any]:
         """What this agent's learned values estimate, as ``sensecost.solve`` arguments:

@@ -20,14 +20,11 @@ Conventions shared by every bootstrap below:
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats as sps
-
-from sensecost.envs.actions import GOAL
 
 __all__ = [
     "Curve",
@@ -36,7 +33,6 @@ __all__ = [
     "crossing_episode",
     "curve_band",
     "downsample",
-    "final_metrics",
     "first_crossing",
     "iqm",
     "iqm_of_all",
@@ -155,10 +151,10 @@ def _check_curve_axes(episodes: np.ndarray, n_points: int, name: str) -> np.ndar
 def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """Interquartile mean: the mean of the middle half of ``x`` along ``axis``.
 
-    ``scipy.stats.trim_mean(x, 0.25, axis)``: it drops ``floor(n / 4)`` values from each
-    end of the n sorted values, so for n not a multiple of 4 it keeps slightly more than
-    half. Robust to outlying seeds, and more efficient than the median (Agarwal et al.,
-    NeurIPS 2021).
+    ``floor(n / 4)`` values are dropped from each end of the n sorted values (as
+    ``scipy.stats.trim_mean(x, 0.25)``), so for n not a multiple of 4 slightly more than
+    half is kept. Robust to outlying seeds, and more efficient than the median (Agarwal
+    et al., NeurIPS 2021). The one definition of the IQM in sensecost.
 
     Args:
         x: any shape, in the units of the metric.
@@ -167,15 +163,38 @@ def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray | float:
     Returns:
         A float for 1-D input, else an array with ``axis`` removed.
     """
-    out = sps.trim_mean(np.asarray(x, dtype=float), 0.25, axis=axis)
+    a = np.sort(np.asarray(x, dtype=float), axis=axis)
+    n = a.shape[axis]
+    cut = n // 4
+    out = np.take(a, np.arange(cut, n - cut), axis=axis).mean(axis=axis)
     return float(out) if np.ndim(out) == 0 else out
 
 
-def _iqm_axis(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    return sps.trim_mean(x, 0.25, axis=axis)
+_STATISTICS: dict[str, Callable[..., np.ndarray]] = {"mean": np.mean, "iqm": iqm}
 
 
-_STATISTICS: dict[str, Callable[..., np.ndarray]] = {"mean": np.mean, "iqm": _iqm_axis}
+def _jackknife(a: np.ndarray, func) -> np.ndarray:
+    """(n, M) the statistic of ``a`` (n, M) without each row in turn."""
+    n = a.shape[0]
+    if func is np.mean:
+        return (a.sum(axis=0) - a) / (n - 1)
+    keep = ~np.eye(n, dtype=bool)
+    return np.stack([func(a[keep[i]], axis=0) for i in range(n)])
+
+
+def _quantiles(sorted_boot: np.ndarray, probs: np.ndarray) -> np.ndarray:
+    """(M,) quantile ``probs[m]`` of each column of (B, M) sorted values (linear
+    interpolation between order statistics, as ``numpy.quantile``); NaN for a NaN
+    probability."""
+    b = sorted_boot.shape[0]
+    bad = ~np.isfinite(probs)
+    pos = np.clip(np.where(bad, 0.0, probs), 0.0, 1.0) * (b - 1)
+    lo = np.floor(pos).astype(np.int64)
+    hi = np.minimum(lo + 1, b - 1)
+    cols = np.arange(sorted_boot.shape[1])
+    frac = pos - lo
+    out = sorted_boot[lo, cols] * (1 - frac) + sorted_boot[hi, cols] * frac
+    return np.where(bad, np.nan, out)
 
 
 def bootstrap_ci(
@@ -184,56 +203,78 @@ def bootstrap_ci(
     confidence: float = 0.95,
     n_resamples: int = 2000,
     seed: int = 0,
-) -> tuple[float, float]:
-    """Bootstrap confidence interval of a statistic of per-seed values.
+):
+    """Bootstrap confidence interval of a statistic of per-seed values, for one metric
+    or for several at once (the same resamples of the seeds for every column).
 
-    ``scipy.stats.bootstrap`` with the bias-corrected and accelerated (BCa) interval; if
-    BCa fails (it warns, gives a non-finite end, or a low end above the high end, which
-    happens for heavily tied data, e.g. the IQM of success rates that are mostly 1), the
-    percentile interval of the same resamples (same seed) is used instead.
+    The bias-corrected and accelerated (BCa) interval of Efron & Tibshirani (1993,
+    sections 14.3 and 15.4), computed as ``scipy.stats.bootstrap(..., method="BCa")``
+    does (the same resamples for the same seed; z0 from the fraction of resampled
+    statistics below the estimate, ties counting half, values within rounding of it
+    being ties; the acceleration from the jackknife), vectorised over columns. Where BCa
+    fails (a non-finite end or a low end above the high end, which happens for heavily
+    tied data, e.g. the IQM of success rates that are mostly 1), the percentile interval
+    of the same resamples is used.
 
     Args:
-        x: (n_seeds,) one finite value per seed, in the units of the metric.
+        x: (n_seeds,) or (n_seeds, M): one finite value per seed (and metric).
         statistic: ``"mean"`` or ``"iqm"`` (interquartile mean, see ``iqm``).
         confidence: two-sided coverage.
         n_resamples: bootstrap resamples.
         seed: seed of the resampling; the result is deterministic given it.
 
     Returns:
-        (low, high). With one seed or all values equal: the statistic itself, twice.
+        (low, high): floats for 1-D ``x``, else (M,) arrays. With one seed or all of a
+        column's values equal: the statistic itself, twice.
 
     Raises:
-        ValueError: ``x`` not 1-D and non-empty, non-finite values, an unknown statistic.
+        ValueError: ``x`` empty or of more than 2 dimensions, non-finite values, an
+            unknown statistic.
     """
     if statistic not in _STATISTICS:
         raise ValueError(f"statistic must be one of {sorted(_STATISTICS)}, got {statistic!r}")
     a = np.asarray(x, dtype=float)
-    if a.ndim != 1 or a.size == 0:
-        raise ValueError(f"x must have shape (n_seeds,) with n_seeds >= 1, got {a.shape}")
+    one = a.ndim == 1
+    if one:
+        a = a[:, None]
+    if a.ndim != 2 or a.shape[0] == 0:
+        raise ValueError(f"x must have shape (n_seeds,) or (n_seeds, M), got {np.shape(x)}")
     if not np.all(np.isfinite(a)):
         raise ValueError("x must be finite")
-    _alpha(confidence)
+    alpha = _alpha(confidence)
     _check_resamples(n_resamples)
     func = _STATISTICS[statistic]
-    if a.size == 1 or np.all(a == a[0]):
-        v = float(func(a, axis=-1))
-        return v, v
-    for method in ("BCa", "percentile"):
-        with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
-            warnings.simplefilter("always")
-            res = sps.bootstrap(
-                (a,),
-                func,
-                n_resamples=n_resamples,
-                confidence_level=confidence,
-                method=method,
-                vectorized=True,
-                rng=np.random.default_rng(seed),
-            )
-        low = float(res.confidence_interval.low)
-        high = float(res.confidence_interval.high)
-        if not caught and np.isfinite(low) and np.isfinite(high) and low <= high:
-            break
+    n = a.shape[0]
+    theta = np.asarray(func(a, axis=0), dtype=float)
+    low, high = theta.copy(), theta.copy()
+    varies = np.flatnonzero(~np.all(a == a[0], axis=0)) if n > 1 else np.zeros(0, int)
+    if varies.size:
+        v = a[:, varies]
+        idx = np.random.default_rng(seed).integers(0, n, size=(n_resamples, n))
+        boot = np.sort(func(v[idx], axis=1), axis=0)  # (B, M')
+        th = theta[varies]
+        with np.errstate(all="ignore"):
+            # a resample of the very seeds drawn again has the estimate as its statistic,
+            # up to rounding: values within rounding of it are ties, counted half
+            tie = np.abs(boot - th) <= 1e-12 * (1.0 + np.abs(th))
+            below = (boot < th) & ~tie
+            z0 = sps.norm.ppf((below.sum(0) + 0.5 * tie.sum(0)) / n_resamples)
+            d = _jackknife(v, func)
+            d = d.mean(axis=0) - d
+            acc = (d**3).sum(0) / (6 * (d**2).sum(0) ** 1.5)
+            z = sps.norm.ppf(alpha)
+            p_low = sps.norm.cdf(z0 + (z0 + z) / (1 - acc * (z0 + z)))
+            p_high = sps.norm.cdf(z0 + (z0 - z) / (1 - acc * (z0 - z)))
+            bca_low, bca_high = _quantiles(boot, p_low), _quantiles(boot, p_high)
+        ok = np.isfinite(bca_low) & np.isfinite(bca_high) & (bca_low <= bca_high)
+        ok &= np.isfinite(p_low) & np.isfinite(p_high)
+        m = len(varies)
+        pct_low = _quantiles(boot, np.full(m, alpha))
+        pct_high = _quantiles(boot, np.full(m, 1.0 - alpha))
+        low[varies] = np.where(ok, bca_low, pct_low)
+        high[varies] = np.where(ok, bca_high, pct_high)
+    if one:
+        return float(low[0]), float(high[0])
     return low, high
 
 
@@ -313,7 +354,9 @@ def curve_band(
     with linear interpolation between order statistics).
 
     Args:
-        values: (n_seeds, E) a metric per episode (training episodes, or evaluation points).
+        values: (n_seeds, E) a metric per episode (training episodes, or evaluation
+            points), or (M, n_seeds, E) for M metrics at once (the same resamples of the
+            seeds for every metric).
         window: smoothing window in entries of ``values``; 1 for evaluation curves.
         n_points: how many points to keep (all E if fewer), see ``downsample``.
         episodes: (E,) the x value of each entry; default 1..E (training episodes). For
@@ -323,18 +366,29 @@ def curve_band(
         seed: seed of the resampling.
 
     Returns:
-        Curve with arrays of shape (m,). Where all seeds agree (e.g. one seed), the band
-        has zero width and equals the value.
+        Curve with ``x`` of shape (m,) and ``mean``, ``low``, ``high`` of shape (m,), or
+        (M, m) for M metrics. Where all seeds agree (e.g. one seed), the band has zero
+        width and equals the value.
     """
-    v = _as_2d(values, "values")
+    stacked = np.asarray(values, dtype=float)
+    if stacked.ndim == 3:
+        if stacked.shape[0] == 0:
+            raise ValueError("values of shape (M, n_seeds, E) need M >= 1")
+        v = stacked
+    else:
+        v = _as_2d(values, "values")[None]
+    m_metrics, n, e = v.shape
+    if n == 0:
+        raise ValueError(f"values must have n_seeds >= 1, got {stacked.shape}")
     alpha = _alpha(confidence)
     _check_resamples(n_resamples)
-    n, e = v.shape
     if e == 0:
         raise ValueError("values must have at least one episode")
     x = np.arange(1, e + 1) if episodes is None else _check_curve_axes(episodes, e, "values")
     idx = downsample(e, n_points)
-    smooth = rolling_mean(v, window)[:, idx]
+    p = len(idx)
+    # (n_seeds, M * m): every metric's points side by side, resampled together
+    smooth = rolling_mean(v, window)[:, :, idx].transpose(1, 0, 2).reshape(n, m_metrics * p)
     mean = _seed_mean(smooth)
     counts = _resample_counts(np.random.default_rng(seed), n, n_resamples)
     boot = _resampled_means(smooth, counts)
@@ -342,7 +396,10 @@ def curve_band(
     same = np.all(smooth == smooth[0], axis=0)
     low = np.where(same, mean, low)
     high = np.where(same, mean, high)
-    return Curve(x=x[idx].copy(), mean=mean, low=low, high=high)
+    shape = (m_metrics, p) if stacked.ndim == 3 else (p,)
+    return Curve(
+        x=x[idx].copy(), mean=mean.reshape(shape), low=low.reshape(shape), high=high.reshape(shape)
+    )
 
 
 # ----------------------------------------------------------------------------- speed
@@ -488,84 +545,12 @@ def speedup(
     return Estimate(value=value, low=low, high=high)
 
 
-# ----------------------------------------------------------------------------- summary
-
-
-def final_metrics(
-    final: dict[str, np.ndarray],
-    train: dict[str, np.ndarray],
-    last: int = 100,
-    goal: int = GOAL,
-    seed: int = 0,
-) -> dict[str, float]:
-    """The numbers of Tables 4.1 and 4.2 for one (env, agent), with 95% CIs over seeds.
-
-    Per-seed statistics come first (the mean over that seed's final greedy episodes, or
-    over its last ``last`` training episodes); then the mean, ``bootstrap_ci`` (BCa, see
-    there) and, for the return, the IQM over seeds. "Return" is the extrinsic return
-    (the thesis' reward); success is ``outcome == goal``.
-
-    Args:
-        final: metric -> (n_seeds, F) greedy episodes of the final policy; keys
-            ``ext_return``, ``steps``, ``decisions``, ``outcome`` (``total_return`` may be
-            present and is not used).
-        train: the same metrics, (n_seeds, E) per training episode.
-        last: training episodes per seed at the end of training to average (all of them
-            if E < last).
-        goal: the outcome code of reaching a goal.
-        seed: seed of every bootstrap (the same seed resamples the same seeds for every
-            metric).
-
-    Returns:
-        dict of floats, in this order: ``n_seeds``; ``return_mean``, ``return_ci_low``,
-        ``return_ci_high``, ``return_iqm``; ``success_rate``, ``success_ci_low``,
-        ``success_ci_high`` (fractions); ``decisions_mean``, ``decisions_ci_low``,
-        ``decisions_ci_high``; ``steps_mean``, ``steps_ci_low``, ``steps_ci_high``
-        (per episode); ``train_return_mean``, ``train_return_ci_low``,
-        ``train_return_ci_high``, ``train_decisions_mean``, ``train_steps_mean``,
-        ``train_success_rate`` (over the last ``last`` training episodes).
-    """
-    if last < 1:
-        raise ValueError(f"last must be at least 1, got {last}")
-    fin = {k: _as_2d(final[k], f"final[{k!r}]") for k in ("ext_return", "steps", "decisions")}
-    trn = {k: _as_2d(train[k], f"train[{k!r}]") for k in ("ext_return", "steps", "decisions")}
-    fin["success"] = _as_2d(np.asarray(final["outcome"]) == goal, "final['outcome']")
-    trn["success"] = _as_2d(np.asarray(train["outcome"]) == goal, "train['outcome']")
-    n = fin["ext_return"].shape[0]
-    for part, arrays in (("final", fin), ("train", trn)):
-        for k, a in arrays.items():
-            if a.shape[0] != n:
-                raise ValueError(f"{part}[{k!r}] has {a.shape[0]} seeds, expected {n}")
-    per_final = {k: a.mean(axis=1) for k, a in fin.items()}
-    per_train = {k: a[:, -last:].mean(axis=1) for k, a in trn.items()}
-
-    def mean_ci(x: np.ndarray) -> tuple[float, float, float]:
-        low, high = bootstrap_ci(x, "mean", seed=seed)
-        return float(np.mean(x)), low, high
-
-    out: dict[str, float] = {"n_seeds": float(n)}
-    r, r_low, r_high = mean_ci(per_final["ext_return"])
-    out.update(return_mean=r, return_ci_low=r_low, return_ci_high=r_high)
-    out["return_iqm"] = float(iqm(per_final["ext_return"]))
-    s, s_low, s_high = mean_ci(per_final["success"])
-    out.update(success_rate=s, success_ci_low=s_low, success_ci_high=s_high)
-    for k in ("decisions", "steps"):
-        v, low, high = mean_ci(per_final[k])
-        out.update({f"{k}_mean": v, f"{k}_ci_low": low, f"{k}_ci_high": high})
-    t, t_low, t_high = mean_ci(per_train["ext_return"])
-    out.update(train_return_mean=t, train_return_ci_low=t_low, train_return_ci_high=t_high)
-    out["train_decisions_mean"] = float(np.mean(per_train["decisions"]))
-    out["train_steps_mean"] = float(np.mean(per_train["steps"]))
-    out["train_success_rate"] = float(np.mean(per_train["success"]))
-    return out
-
-
 # ----------------------------------------------------------------------------- tasks
 
 
 def iqm_of_all(scores: np.ndarray) -> float:
     """IQM of every score of (n_runs, n_tasks), pooled over runs and tasks."""
-    return float(iqm(np.asarray(scores, dtype=float).ravel()))
+    return iqm(np.ravel(np.asarray(scores, dtype=float)))
 
 
 def _check_scores(scores: np.ndarray, name: str = "scores") -> np.ndarray:

@@ -1,7 +1,7 @@
 """A ``gymnasium.Env`` over the same TabularMDP arrays the kernels use.
 
 Importing ``sensecost`` registers every named map as ``sensecost/<name>-v0`` with a
-``TimeLimit`` of 100 steps (DESIGN section 3; truncation, not termination), and as
+``TimeLimit`` of 100 steps (truncation, not termination; docs/design.md#environments), and as
 ``sensecost/<name>-sensing-v0`` wrapped in ``SensingCost`` (``sensecost.wrappers``).
 """
 

@@ -127,8 +127,9 @@ def mark_stochastic(rows: tuple[str, ...], columns: range) -> tuple[str, ...]:
     )
 
 
-# The thesis' maps (6 x 10). The thesis' own figure is not in its text; DESIGN.md section 3
-# records how they are reconstructed from TempoRL's tabular maps (Biedenkapp et al. 2021).
+# The thesis' maps (6 x 10). The thesis' own figure is not in its text; docs/design.md
+# (Environments) records how they are reconstructed from TempoRL's tabular maps
+# (Biedenkapp et al. 2021).
 _BASE_MAPS: dict[str, tuple[str, ...]] = {
     "cliff1": (
         "..........",

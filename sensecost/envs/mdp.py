@@ -143,7 +143,7 @@ def _slip_prob(grid: GridMap, chosen: int, executed: int) -> float:
 
 
 def from_grid(grid: GridMap) -> TabularMDP:
-    """Compile a validated grid map (DESIGN section 3) into a TabularMDP.
+    """Compile a validated grid map (docs/design.md#environments) into a TabularMDP.
 
     Moves off the grid or into ``#`` stay in place with reward 0; entering ``P`` gives -1
     and ``FAIL``, entering ``G`` gives +1 and ``GOAL``. On ``~`` cells the executed action

@@ -27,6 +27,7 @@ from sensecost.runner.spec import (
     EpsilonSpec,
     EvalSpec,
     RandomFamilySpec,
+    RankSpec,
     ReportSpec,
     Spec,
 )
@@ -74,6 +75,7 @@ _MODELS_BY_FIELD: dict[str, type[BaseModel]] = {
     "eval": EvalSpec,
     "random": RandomFamilySpec,
     "report": ReportSpec,
+    "rank": RankSpec,
 }
 
 

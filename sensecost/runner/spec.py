@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -28,6 +28,7 @@ __all__ = [
     "EpsilonSpec",
     "EvalSpec",
     "RandomFamilySpec",
+    "ReportSpec",
     "RunConfig",
     "Spec",
 ]
@@ -65,6 +66,126 @@ class EvalSpec(Strict):
         """Greedy episodes one run plays: every evaluation point's, plus the final ones."""
         points = 0 if self.every == 0 else -(-episodes // self.every)
         return points * self.episodes + self.final_episodes
+
+
+ThesisTable = Literal["4.1", "4.2"]
+
+
+class RankSpec(Strict):
+    """A ranked study (sensecost.analysis.readings): the spec's points are settings, ranked
+    by how many of the thesis' facts they satisfy and by their distance to the thesis'
+    table cells; the best are confirmed on other specs at those specs' own seeds."""
+
+    top: int = Field(
+        3, ge=1, le=10, description="How many of the best settings are confirmed."
+    )
+    confirm: list[str] = Field(
+        default_factory=list,
+        max_length=20,
+        description="Specs (names in the same folder, without .yaml) to rerun with each of "
+        "the best settings as overrides; their report blocks say which facts are checked.",
+    )
+    explain: list[str] = Field(
+        default_factory=list,
+        max_length=20,
+        description="Contrasts to measure and report, as 'env/agent/metric' (a summary "
+        "metric, e.g. zigzag2/ours/success): how the metric moves with each swept factor.",
+    )
+
+    @field_validator("explain")
+    @classmethod
+    def _targets(cls, value: list[str]) -> list[str]:
+        for item in value:
+            if item.count("/") != 2 or not all(item.split("/")):
+                raise ValueError(f"explain entry {item!r}: write env/agent/metric")
+        return value
+
+
+class ReportSpec(Strict):
+    """What results/README.md says about an experiment beyond its generic outputs: the
+    thesis table it reproduces and the thesis claims it checks (sensecost.analysis.claims).
+    A spec without a report block gets no thesis text anywhere."""
+
+    title: str = Field(
+        "",
+        max_length=200,
+        description="Heading of the experiment's section in results/README.md (default: "
+        "the spec's description, else its name).",
+    )
+    order: int | None = Field(
+        None,
+        ge=0,
+        description="Position of the section in results/README.md, lower first; sections "
+        "without one follow, by spec file name.",
+    )
+    thesis_table: ThesisTable | list[ThesisTable] | None = Field(
+        None,
+        description="The thesis table(s) the spec reproduces, '4.1' (cliff) or '4.2' "
+        "(zigzag); their values are in sensecost/data/thesis_values.csv, and every cell is "
+        "checked against ours under both protocols (final greedy, last training episodes).",
+    )
+    claims: list[str] = Field(
+        default_factory=list,
+        description="Ids of the thesis claims checked on this experiment "
+        "(sensecost.analysis.thesis_claims.CLAIMS).",
+    )
+    baseline: str | None = Field(
+        "q",
+        description="Agent label the claims compare against (the thesis' Q-learning "
+        "baseline); null when the spec has none.",
+    )
+    method: str | None = Field(
+        "ours", description="Agent label of the thesis' method (the skip agent)."
+    )
+    envs: list[str] | None = Field(
+        None,
+        description="Env labels the claims are checked on (default: every env of the spec).",
+    )
+    rank: RankSpec | None = Field(
+        None,
+        description="Rank the spec's points by the thesis' facts and confirm the best on "
+        "other specs (a study of which setting the thesis ran; docs/readings.md).",
+    )
+    obs_costs: list[Annotated[float, Field(ge=0.0)]] | None = Field(
+        None,
+        max_length=20,
+        description="Prices per observation at which costs.csv gives every agent's costed "
+        "return (default: 0 and every cost an agent of the spec pays or is paid).",
+    )
+
+    @field_validator("thesis_table", mode="before")
+    @classmethod
+    def _table_names(cls, value):
+        """YAML reads an unquoted 4.1 as a number; the table is named by its string."""
+        if isinstance(value, list):
+            return [f"{v:.1f}" if isinstance(v, float) else v for v in value]
+        return f"{value:.1f}" if isinstance(value, float) else value
+
+    @field_validator("claims")
+    @classmethod
+    def _known_claims(cls, value: list[str]) -> list[str]:
+        from sensecost.analysis.thesis_claims import CLAIMS
+
+        unknown = [c for c in value if c not in CLAIMS]
+        if unknown:
+            raise ValueError(
+                f"unknown claim id(s) {', '.join(map(repr, unknown))}; known: {', '.join(CLAIMS)}"
+            )
+        if len(set(value)) != len(value):
+            raise ValueError("claims lists an id twice")
+        return value
+
+    @property
+    def tables(self) -> list[str]:
+        """The thesis tables as a list ([] without one)."""
+        if self.thesis_table is None:
+            return []
+        return [self.thesis_table] if isinstance(self.thesis_table, str) else self.thesis_table
+
+    @property
+    def checks_thesis(self) -> bool:
+        """Whether the block asks for any thesis check (claims or a table)."""
+        return bool(self.claims or self.tables)
 
 
 class Spec(Strict):
@@ -120,6 +241,11 @@ class Spec(Strict):
         description="Named points, each a mapping of dotted field path -> value "
         "(``agents.*.x`` sets x on every agent): one factor at a time, where a sweep "
         "would be a cross product. Exclusive with sweep.",
+    )
+    report: ReportSpec | None = Field(
+        None,
+        description="What results/README.md says about the experiment: its thesis table "
+        "and claims (ReportSpec); without it, no thesis text.",
     )
 
     @field_validator("name")
@@ -228,6 +354,29 @@ class Spec(Strict):
                 f"{limits.MAX_EVAL_EPISODES:,} (raise eval.every or lower eval.episodes)"
             )
         self._check_reachable()
+        return self
+
+    @model_validator(mode="after")
+    def _report_refs(self) -> Spec:
+        """The report block names agents and envs of this spec."""
+        r = self.report
+        if r is None or not r.checks_thesis:
+            return self
+        for role in ("baseline", "method"):
+            label = getattr(r, role)
+            if label is not None and label not in self.agents:
+                raise ValueError(
+                    f"report.{role} {label!r} is not an agent of the spec; agents: "
+                    f"{', '.join(self.agents)} (or null)"
+                )
+        labels = [e.label for e in self.envs]
+        missing = [e for e in r.envs or [] if e not in labels]
+        if missing:
+            shown = ", ".join(labels[:12]) + (", ..." if len(labels) > 12 else "")
+            raise ValueError(
+                f"report.envs names {', '.join(map(repr, missing))}, not env(s) of the "
+                f"spec; envs: {shown}"
+            )
         return self
 
     def _check_reachable(self) -> None:

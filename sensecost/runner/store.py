@@ -9,9 +9,13 @@ recomputed, never trusted.
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import subprocess
 import tempfile
+import zipfile
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -39,27 +43,152 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def save_run(cache: Path, key: str, result: RunResult, meta: dict) -> Path:
-    """Atomically write ``result`` under ``key``; ``meta`` (JSON data) is stored beside it."""
+@lru_cache(maxsize=1)
+def code_commit() -> dict:
+    """{"commit": sha or None, "dirty": bool or None}: the git commit of the checkout this
+    process computes with, and whether the code that decides a run's numbers
+    (``sensecost.version.RESULT_SOURCES``) differs from it. Asked once per process."""
+    from sensecost.version import RESULT_SOURCES
+
+    package = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=package, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--", *RESULT_SOURCES],
+            cwd=package,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": commit or None, "dirty": bool(status.strip())}
+
+
+#: zlib level of the stored arrays: level 1 takes 3 ms a run of 10,000 episodes where the
+#: default 6 takes 14 ms, for files 20% larger (49 KB against 41 KB).
+COMPRESS_LEVEL = 1
+
+
+def encode_run(key: str, result: RunResult, meta: dict) -> bytes:
+    """The bytes of ``result``'s file (an ``.npz`` zip of ``.npy`` arrays), ``meta`` (JSON
+    data) stored beside the arrays with the run's provenance: ``commit`` and ``dirty`` of
+    ``code_commit`` (the commit that computed it) unless ``meta`` gives them.
+
+    Workers encode (the compression runs in parallel); the main process only writes.
+    """
+    arrays = result.to_arrays()
+    meta = {**code_commit(), **meta, "key": key, "kernel_seconds": result.kernel_seconds}
+    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(
+        buffer, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=COMPRESS_LEVEL
+    ) as archive:
+        for name, array in arrays.items():
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(array), allow_pickle=False)
+    return buffer.getvalue()
+
+
+def write_encoded(cache: Path, key: str, data: bytes) -> Path:
+    """Atomically write the bytes of ``encode_run`` under ``key``.
+
+    The bytes go to a temporary file in the target's folder, which ``os.replace`` moves
+    into place: a reader sees nothing or a whole file, also when this process is killed.
+    Files are not fsynced one by one (that cost more than the rest of storing a run):
+    after an OS crash or a power loss a file may be empty or damaged, which ``load_run``
+    detects (sizes and CRCs), so the run is recomputed, never trusted.
+
+    Raises:
+        OSError: the folder cannot be created or written (full disk, read-only, ...);
+            no temporary file is left behind.
+    """
     target = path_for(cache, key)
     target.parent.mkdir(parents=True, exist_ok=True)
-    arrays = result.to_arrays()
-    meta = {**meta, "key": key, "kernel_seconds": result.kernel_seconds}
-    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
     fd, tmp = tempfile.mkstemp(
         dir=target.parent, prefix=f".{key[:12]}.{os.getpid()}.", suffix=".tmp"
     )
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
+            fh.write(data)
         os.chmod(tmp, 0o644)  # mkstemp makes 0600; cached runs are ordinary files
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
+
+
+def save_run(cache: Path, key: str, result: RunResult, meta: dict) -> Path:
+    """Atomically write ``result`` under ``key`` (``encode_run`` then ``write_encoded``)."""
+    return write_encoded(cache, key, encode_run(key, result, meta))
+
+
+class NotWritable(Exception):
+    """A folder sensecost must write to cannot be written; the message says why."""
+
+
+def probe_writable(folder: Path, what: str) -> None:
+    """Create ``folder`` if needed and write and remove a small temporary file in it, so
+    that a folder that is a file, read-only or on a full disk fails before any work.
+
+    ``what`` names the folder in the message (e.g. ``"--cache"``).
+
+    Raises:
+        NotWritable: with a one-paragraph message naming the folder and the cause.
+    """
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".probe.{os.getpid()}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(b"\0" * 65536)  # a run's file is about 50 KB
+        finally:
+            Path(tmp).unlink(missing_ok=True)
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        where = f" ({exc.filename})" if exc.filename and str(exc.filename) != str(folder) else ""
+        raise NotWritable(
+            f"{what} {folder}: cannot write there: {reason}{where}; give a folder that "
+            "exists or can be created, is writable and has free space"
+        ) from None
+
+
+def entry_state(cache: Path, key: str) -> str:
+    """A cheap check of a stored run: ``"missing"``, ``"stored"`` (the file's zip
+    directory is whole and lists the arrays of a run) or ``"corrupt"``.
+
+    Only the zip directory at the file's end is read, not the arrays, so a damaged
+    array is found when the run is loaded (``load_run``), not here.
+    """
+    path = path_for(cache, key)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+    except FileNotFoundError:
+        return "missing"
+    except (OSError, zipfile.BadZipFile, ValueError, EOFError):
+        return "corrupt"
+    return "stored" if {"meta.npy", "tables.q.npy", "train.steps.npy"} <= names else "corrupt"
+
+
+def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` file, each member read whole (so its CRC-32 is checked)
+    and its ``.npy`` bytes used exactly (a damaged header that asks for fewer or more
+    elements than the member holds is an error, not a silently shorter array)."""
+    arrays = {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            raw = archive.read(info)  # raises BadZipFile on a CRC mismatch
+            member = io.BytesIO(raw)
+            array = np.lib.format.read_array(member, allow_pickle=False)
+            if member.tell() != len(raw):
+                raise ValueError(f"{info.filename}: {len(raw) - member.tell()} bytes left over")
+            arrays[info.filename.removesuffix(".npy")] = array
+    return arrays
 
 
 def load_run(cache: Path, key: str) -> tuple[RunResult, dict]:
@@ -73,8 +202,7 @@ def load_run(cache: Path, key: str) -> tuple[RunResult, dict]:
     if not path.exists():
         raise FileNotFoundError(path)
     try:
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}  # reads (and CRC-checks) all
+        arrays = _read_arrays(path)
         meta = json.loads(str(arrays.pop("meta")))
         result = RunResult.from_arrays(arrays, float(meta.get("kernel_seconds", 0.0)))
     except Exception as exc:
@@ -85,6 +213,16 @@ def load_run(cache: Path, key: str) -> tuple[RunResult, dict]:
     if meta.get("key") != key:
         raise CorruptRun(f"{path}: holds run {meta.get('key')!r}, not {key!r}")
     return result, meta
+
+
+def load_meta(cache: Path, key: str) -> dict:
+    """The meta of a stored run alone (its arrays are not read); ``{}`` when the run is
+    not stored or its meta cannot be read (``load_run`` decides whether it is corrupt)."""
+    try:
+        with open(path_for(cache, key), "rb") as fh, np.load(fh, allow_pickle=False) as data:
+            return json.loads(str(data["meta"]))
+    except Exception:
+        return {}
 
 
 def is_stored(cache: Path, key: str) -> bool:

@@ -1,0 +1,530 @@
+"""The readings study: which algorithm did the thesis run? (docs/readings.md)
+
+A spec whose report block has ``rank:`` (experiments/readings.yaml) sweeps settings of the
+agents, the readings of the sensing cost crossed with other factors, at a few seeds.
+``sensecost reproduce`` then calls ``study``, which
+
+1. collapses the points whose runs are identical into one setting (``settings``);
+2. evaluates the thesis' facts on every setting: every cell of the tables the block names,
+   under both protocols, and the block's claims (``sensecost.analysis.thesis_claims``);
+3. ranks the settings by the facts they satisfy, then by their distance to the thesis'
+   table cells (``rank``);
+4. reruns the best ``rank.top`` settings on the specs named in ``rank.confirm`` (the
+   thesis' own experiments, at their seeds, with the setting as overrides) and evaluates
+   the facts there, where the hyperparameter sweeps of section 4.4 can be checked too;
+5. measures contrasts (``contrasts``): for one metric of one (env, agent), the mean over
+   settings at each level of each factor, and the mean paired difference to the first
+   level with every other factor held fixed. Explanations in the report quote these.
+
+Every sentence that states a conclusion is built by a rule here from these frames.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from sensecost.analysis.claims import Verdict, evaluate_all, fmt, verdict_frame
+from sensecost.analysis.frame import swept_column
+from sensecost.analysis.thesis_claims import CLAIMS, distance_frame, table_claims
+
+#: Ranking columns, best first: more facts holding, then a smaller distance.
+RANK_ORDER = (("holds", False), ("distance", True))
+
+
+# --- settings --------------------------------------------------------------------------
+
+
+def settings(results) -> pd.DataFrame:
+    """One row per distinct setting: points whose runs have the same cache keys are one
+    setting (an option that does not apply, such as the baseline's ``cost_in_q`` under
+    ``skip_reward``, changes no run). Columns: ``setting`` (the first point's label),
+    ``points`` (every equivalent label, ' | '-joined), ``n_points``, and each swept
+    path's value (of the first point)."""
+    runs = results.runs
+    paths = list(results.manifest.get("sweep") or {})
+    groups: dict[tuple, list[str]] = {}
+    for point, sub in runs.groupby("point", sort=False):
+        keys = tuple(sorted(sub["key"]))
+        groups.setdefault(keys, []).append(str(point))
+    rows = []
+    first_rows = runs.drop_duplicates("point").set_index("point")
+    for labels in groups.values():
+        row = {"setting": labels[0], "points": " | ".join(labels), "n_points": len(labels)}
+        for p in paths:
+            row[p] = first_rows.loc[labels[0], swept_column(p)]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def claims_of(report) -> list:
+    """The claims a ranked study checks: every cell of its thesis tables, then its named
+    claims (the block's ``claims``)."""
+    tables = report.tables if report is not None else []
+    out = [c for t in tables for c in table_claims(t) if "/" in c.id and c.id.count("/") == 4]
+    return out + [CLAIMS[i] for i in (report.claims if report is not None else [])]
+
+
+def verdicts(results, report) -> list[Verdict]:
+    """The facts on every point of ``results`` (per point)."""
+    return evaluate_all(claims_of(report), results)
+
+
+# --- ranking ---------------------------------------------------------------------------
+
+
+def rank(verdict_list: Sequence[Verdict], setting_frame: pd.DataFrame, tables) -> pd.DataFrame:
+    """The settings ranked, best first.
+
+    Columns: ``rank``, ``setting``, ``holds``, ``fails``, ``undecided`` (facts over both
+    protocols), ``reward_mad_greedy``, ``steps_mad_greedy``, ``reward_mad_train``,
+    ``steps_mad_train`` (mean absolute differences to the thesis' cells of ``tables``:
+    rewards, and steps as the thesis counts them), ``distance`` (the smaller of the two
+    protocols' ``reward MAD + steps MAD / 100``: steps over the 100-step horizon, so both
+    terms are fractions of their range), and the setting's swept values.
+
+    Rule: more facts holding ranks first; ties go to the smaller distance.
+    """
+    vf = verdict_frame(verdict_list)
+    if setting_frame.empty:
+        return setting_frame
+    wanted = set(setting_frame["setting"])
+    counts = (
+        vf[vf["point"].isin(wanted)]
+        .groupby("point")["status"]
+        .value_counts()
+        .unstack(fill_value=0)
+        .reindex(columns=["holds", "fails", "no verdict"], fill_value=0)
+        .rename(columns={"no verdict": "undecided"})
+    )
+    dist = distance_frame(list(verdict_list), list(tables))
+    wide = {}
+    for row in dist.itertuples(index=False):
+        d = wide.setdefault(row.point, {})
+        d[f"reward_mad_{row.protocol}"] = row.reward_mad
+        d[f"steps_mad_{row.protocol}"] = row.steps_mad
+    out = setting_frame.merge(counts, left_on="setting", right_index=True, how="left")
+    dist_cols = pd.DataFrame.from_dict(wide, orient="index")
+    out = out.merge(dist_cols, left_on="setting", right_index=True, how="left")
+    protocols = [p for p in ("greedy", "train") if f"reward_mad_{p}" in out]
+    out["distance"] = pd.concat(
+        [out[f"reward_mad_{p}"] + out[f"steps_mad_{p}"] / 100.0 for p in protocols], axis=1
+    ).min(axis=1)
+    by, ascending = zip(*RANK_ORDER, strict=True)
+    out = out.sort_values(list(by), ascending=list(ascending), kind="stable")
+    out.insert(0, "rank", range(1, len(out) + 1))
+    return out.reset_index(drop=True)
+
+
+# --- contrasts --------------------------------------------------------------------------
+
+
+def contrasts(
+    summary: pd.DataFrame,
+    setting_frame: pd.DataFrame,
+    env: str,
+    agent: str,
+    metric: str,
+    factors: Sequence[str],
+) -> pd.DataFrame:
+    """How ``metric`` of (``env``, ``agent``) depends on each factor, over the settings.
+
+    One row per (factor, level): ``mean`` over the settings at that level, ``n``
+    settings, and ``paired`` (the mean over matched pairs of the difference to the
+    factor's first level, every other factor held fixed), ``pairs`` (how many matched
+    pairs), ``spread`` (max minus min of ``mean`` over the factor's levels).
+    """
+    rows = summary[(summary["env"] == env) & (summary["agent"] == agent)]
+    values = rows.set_index("point")[metric]
+    frame = setting_frame[setting_frame["setting"].isin(values.index)].copy()
+    frame["value"] = frame["setting"].map(values)
+    out = []
+    for factor in factors:
+        if factor not in frame:
+            continue
+        others = [f for f in factors if f != factor and f in frame]
+        levels = list(dict.fromkeys(frame[factor]))
+        means = {lv: frame.loc[frame[factor] == lv, "value"].mean() for lv in levels}
+        spread = max(means.values()) - min(means.values()) if means else math.nan
+        base = frame[frame[factor] == levels[0]].set_index(others)["value"] if others else None
+        for lv in levels:
+            mine = frame[frame[factor] == lv]
+            if others:
+                matched = mine.set_index(others)["value"]
+                both = matched.index.intersection(base.index)
+                diffs = matched.loc[both] - base.loc[both]
+                paired, pairs = float(diffs.mean()) if len(both) else math.nan, len(both)
+            else:
+                paired = float(mine["value"].mean() - means[levels[0]])
+                pairs = len(mine)
+            out.append(
+                {
+                    "env": env,
+                    "agent": agent,
+                    "metric": metric,
+                    "factor": factor,
+                    "level": lv,
+                    "mean": float(means[lv]),
+                    "n": len(mine),
+                    "paired": paired,
+                    "pairs": pairs,
+                    "spread": spread,
+                }
+            )
+    return pd.DataFrame(out)
+
+
+def strongest_factor(frame: pd.DataFrame) -> dict | None:
+    """The factor whose levels move the metric most (largest ``spread``), with its best
+    and worst level; None if the frame is empty."""
+    if frame.empty:
+        return None
+    by = frame.groupby("factor")["spread"].first().sort_values(ascending=False)
+    factor = by.index[0]
+    sub = frame[frame["factor"] == factor].sort_values("mean")
+    return {
+        "factor": factor,
+        "spread": float(by.iloc[0]),
+        "low": sub.iloc[0].to_dict(),
+        "high": sub.iloc[-1].to_dict(),
+        "second": by.index[1] if len(by) > 1 else None,
+        "second_spread": float(by.iloc[1]) if len(by) > 1 else math.nan,
+    }
+
+
+def explain_contrast(frame: pd.DataFrame, what: str) -> str:
+    """One sentence naming the factor that moves ``what`` most, with its measured
+    levels, and the runner-up: built from ``strongest_factor``."""
+    top = strongest_factor(frame)
+    if top is None:
+        return f"no setting measured {what}."
+    lo, hi = top["low"], top["high"]
+    text = (
+        f"{what} moves most with {top['factor']}: {fmt(hi['mean'], 2)} at {hi['level']} "
+        f"against {fmt(lo['mean'], 2)} at {lo['level']} (means over {hi['n']} and {lo['n']} "
+        f"settings; paired difference to {frame[frame['factor'] == top['factor']].iloc[0]['level']}"
+        f" with every other factor fixed: {fmt(hi['paired'], 2)} at {hi['level']}, "
+        f"{fmt(lo['paired'], 2)} at {lo['level']})"
+    )
+    if top["second"] is not None:
+        text += f"; next is {top['second']} (spread {fmt(top['second_spread'], 2)})"
+    return text + "."
+
+
+# --- confirmation ----------------------------------------------------------------------
+
+
+def setting_overrides(setting_row: pd.Series, paths: Sequence[str], agents: Sequence[str]):
+    """The dotted overrides that put a spec with ``agents`` in this setting: every swept
+    path, except those of agents the spec does not have."""
+    out = {}
+    for p in paths:
+        parts = p.split(".")
+        if parts[0] == "agents" and parts[1] != "*" and parts[1] not in agents:
+            continue
+        value = setting_row[p]
+        if isinstance(value, float) and value.is_integer() and p.endswith("k_max"):
+            value = int(value)
+        out[p] = value.item() if hasattr(value, "item") else value
+    return out
+
+
+def confirm_plans(ranking: pd.DataFrame, paths, specs: Sequence[Path], top: int, root: Path):
+    """Plans that rerun the ``top`` best settings on each spec: results go to
+    ``root/best-<rank>/<spec name>/``. Returns [(rank, setting, plan), ...]."""
+    from sensecost.runner.load import load_spec
+    from sensecost.runner.session import plan
+
+    out = []
+    for row in ranking.head(top).itertuples(index=False):
+        series = pd.Series(row._asdict())
+        for spec in specs:
+            agents = list(load_spec(spec)[0].spec.agents)
+            p = plan(spec, out=root, overrides=setting_overrides(series, paths, agents))
+            folder = root / f"best-{row.rank}" / p.points[0].spec.name
+            out.append((row.rank, row.setting, dataclasses.replace(p, out_dir=folder)))
+    return out
+
+
+# --- the study -------------------------------------------------------------------------
+
+
+def _facts_by_setting(verdict_list: Sequence[Verdict]) -> pd.DataFrame:
+    """One row per (setting, fact): the facts' statuses, with the named claims' ids."""
+    vf = verdict_frame(verdict_list)
+    return vf[["point", "id", "source", "status"]].rename(columns={"point": "setting"})
+
+
+def never_reproduced(verdict_list: Sequence[Verdict], settings_kept: set[str]) -> list[str]:
+    """The facts that hold in none of ``settings_kept``: ids, in the order first seen."""
+    holds: dict[str, bool] = {}
+    for v in verdict_list:
+        if v.point in settings_kept:
+            holds[v.id] = holds.get(v.id, False) or v.verdict is True
+    return [i for i, ok in holds.items() if not ok]
+
+
+def _values_text(row: pd.Series, paths: Sequence[str]) -> str:
+    from sensecost.runner.load import _short_names
+
+    names = _short_names(list(paths))
+    return ", ".join(f"{n} {row[p]}" for n, p in zip(names, paths, strict=True))
+
+
+def _ranking_markdown(ranking: pd.DataFrame, paths: Sequence[str], limit: int) -> str:
+    from sensecost.runner.load import _short_names
+
+    names = _short_names(list(paths))
+    head = [
+        "rank",
+        *names,
+        "facts holding",
+        "failing",
+        "no verdict",
+        "reward MAD",
+        "steps MAD",
+        "distance",
+    ]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row in ranking.head(limit).itertuples(index=False):
+        r = row._asdict()
+        protocol = (
+            "greedy"
+            if (r["reward_mad_greedy"] + r["steps_mad_greedy"] / 100 <= r["distance"] + 1e-12)
+            else "train"
+        )
+        cells = [str(r["rank"]), *(str(r[p]) for p in paths)]
+        cells += [str(int(r["holds"])), str(int(r["fails"])), str(int(r["undecided"]))]
+        cells += [
+            fmt(r[f"reward_mad_{protocol}"], 3),
+            fmt(r[f"steps_mad_{protocol}"], 2),
+            f"{fmt(r['distance'], 3)} ({protocol})",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def study_markdown(
+    ranking: pd.DataFrame,
+    paths: Sequence[str],
+    screen_seeds: int,
+    n_facts: int,
+    literal: str | None,
+    confirmed: list[dict],
+    contrast_sentences: list[str],
+    unreproduced: list[str],
+    tables: dict[str, dict[str, str]],
+) -> str:
+    """The study's part of results/README.md; every sentence is built from the frames."""
+    out = []
+    best = ranking.iloc[0]
+    out.append(
+        f"**The settings, ranked** ({len(ranking)} distinct settings, {screen_seeds} seeds each; "
+        f"{n_facts} facts per setting: every cell of the thesis' tables under both protocols "
+        "and the named claims). A fact holds by the rule of its claim (a table cell: our "
+        "95% CI, widened to the thesis' printed precision, contains the thesis' value); "
+        "settings with more facts holding rank first, then those closer to the thesis' cells "
+        "(distance: reward MAD + steps MAD / 100, under the closer protocol)."
+    )
+    out.append(_ranking_markdown(ranking, paths, 12))
+    sentence = (
+        f"The setting that explains the thesis best is rank 1 ({_values_text(best, paths)}): "
+        f"{int(best['holds'])} of {n_facts} facts hold, at distance {fmt(best['distance'], 3)}."
+    )
+    if literal is not None and literal in set(ranking["setting"]):
+        lit = ranking[ranking["setting"] == literal].iloc[0]
+        sentence += (
+            f" The thesis' literal reading ({_values_text(lit, paths)}) ranks "
+            f"{int(lit['rank'])}: {int(lit['holds'])} facts hold, at distance "
+            f"{fmt(lit['distance'], 3)}."
+        )
+    out.append(sentence)
+    if confirmed:
+        head = [
+            "setting",
+            "seeds",
+            "facts holding",
+            "failing",
+            "no verdict",
+            "claims holding",
+            "claims failing",
+        ]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for c in confirmed:
+            lines.append(
+                f"| {c['name']} | {c['seeds']} | {c['holds']} | {c['fails']} | {c['undecided']} "
+                f"| {', '.join(c['claims_hold']) or '-'} | {', '.join(c['claims_fail']) or '-'} |"
+            )
+        out.append(
+            "**Confirmed on the thesis' own experiments** (the best settings, and the literal "
+            "reading, rerun on the specs of Tables 4.1 and 4.2 and Figure 4.6 at their seeds):"
+        )
+        out.append("\n".join(lines))
+    for title, by_table in tables.items():
+        for table, md in by_table.items():
+            out.append(f"**Table {table} under {title}**")
+            out.append(md)
+    if contrast_sentences:
+        out.append("**What moves the numbers** (measured contrasts over the settings):")
+        out.append("\n".join(f"- {s}" for s in contrast_sentences))
+    if unreproduced:
+        out.append(
+            "**What no setting reproduces** (facts that hold in none of the ranked settings): "
+            + ", ".join(f"`{i}`" for i in unreproduced)
+            + "."
+        )
+    return "\n\n".join(out) + "\n"
+
+
+def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = None) -> dict:
+    """Run the ranked study of one experiment and write its files into its folder:
+    ``settings.csv`` (the ranking), ``facts.csv`` (each setting's facts), ``contrasts.csv``,
+    ``confirmed.csv`` and ``study.md``.
+
+    ``run(plan) -> Results`` computes (or loads) a confirmation plan; ``overrides`` are the
+    quick ones of this invocation (``--episodes``, ``--seeds``), applied to every
+    confirmation too. Returns the frames written, by file name.
+    """
+    from sensecost.analysis.claims import evaluate_report
+    from sensecost.runner.outputs import write_csv, write_if_changed
+
+    folder = Path(exp_results.path)
+    paths = list(exp_results.manifest.get("sweep") or {})
+    setting_frame = settings(exp_results)
+    verdict_list = verdicts(exp_results, report)
+    kept = set(setting_frame["setting"])
+    verdict_list = [v for v in verdict_list if v.point in kept]
+    ranking = rank(verdict_list, setting_frame, report.tables)
+    facts = _facts_by_setting(verdict_list)
+    screen_seeds = len(exp_results.manifest.get("seeds") or [])
+    n_facts = len({v.id for v in verdict_list})
+    literal = _literal_setting(ranking, paths, spec_folder, report.rank.confirm)
+    # Confirmation: the best settings and the literal reading on the thesis' specs.
+    specs = [spec_folder / f"{name}.yaml" for name in report.rank.confirm]
+    chosen = ranking.head(report.rank.top)
+    if literal is not None and literal not in set(chosen["setting"]):
+        chosen = pd.concat([chosen, ranking[ranking["setting"] == literal]])
+    confirmed, conf_rows, tables = [], [], {}
+    for row in chosen.itertuples(index=False):
+        series = pd.Series(row._asdict())
+        name = "literal reading" if row.setting == literal else f"rank {row.rank}"
+        found = []
+        for spec in specs:
+            from sensecost.runner.load import load_spec
+            from sensecost.runner.session import plan
+
+            agents = list(load_spec(spec)[0].spec.agents)
+            over = {**setting_overrides(series, paths, agents), **(overrides or {})}
+            p = plan(spec, out=folder, overrides=over)
+            tag = "literal" if row.setting == literal else f"best-{row.rank}"
+            p = dataclasses.replace(p, out_dir=folder / tag / p.points[0].spec.name)
+            res = run(p)
+            for v in evaluate_report(res):
+                found.append(v)
+                conf_rows.append(
+                    {
+                        "setting": row.setting,
+                        "name": name,
+                        "experiment": p.points[0].spec.name,
+                        "id": v.id,
+                        "status": v.status,
+                        "sentence": v.sentence,
+                    }
+                )
+            for t in _tables_of(res):
+                from sensecost.analysis.readme import thesis_table_markdown
+
+                if row.setting == literal or row.rank == 1:
+                    title = (
+                        "the thesis' literal reading"
+                        if row.setting == literal
+                        else ("the reading that explains the thesis best (rank 1)")
+                    )
+                    tables.setdefault(title, {})[t] = thesis_table_markdown(evaluate_report(res), t)
+        named = [v for v in found if not v.id.startswith("table-")]
+        cells = [v for v in found if v.id.startswith("table-") and v.id.count("/") == 4]
+        confirmed.append(
+            {
+                "name": name,
+                "seeds": _seeds_of(specs, overrides),
+                "holds": sum(v.verdict is True for v in cells + named),
+                "fails": sum(v.verdict is False for v in cells + named),
+                "undecided": sum(v.verdict is None for v in cells + named),
+                "claims_hold": [v.id for v in named if v.verdict is True],
+                "claims_fail": [v.id for v in named if v.verdict is False],
+            }
+        )
+    contrast_frames, sentences = [], []
+    for target in report.rank.explain:
+        env, agent, metric = target.split("/")
+        c = contrasts(exp_results.summary, setting_frame, env, agent, metric, paths)
+        contrast_frames.append(c)
+        sentences.append(explain_contrast(c, f"On {env}, {agent}'s final {metric}"))
+    unreproduced = never_reproduced(verdict_list, kept)
+    md = study_markdown(
+        ranking, paths, screen_seeds, n_facts, literal, confirmed, sentences, unreproduced, tables
+    )
+    frames = {
+        "settings.csv": ranking,
+        "facts.csv": facts,
+        "contrasts.csv": pd.concat(contrast_frames) if contrast_frames else pd.DataFrame(),
+        "confirmed.csv": pd.DataFrame(conf_rows),
+    }
+    for name, frame in frames.items():
+        write_csv(folder / name, frame)
+    write_if_changed(folder / "study.md", md)
+    return frames
+
+
+def _tables_of(results) -> list[str]:
+    from sensecost.analysis.claims import report_of
+
+    report = report_of(results)
+    return report.tables if report is not None else []
+
+
+def _seeds_of(specs: Sequence[Path], overrides: dict | None) -> int:
+    from sensecost.runner.load import load_spec
+
+    if overrides and "seeds" in overrides:
+        return int(overrides["seeds"])
+    return max(len(load_spec(s)[0].spec.seed_indices) for s in specs) if specs else 0
+
+
+def _literal_setting(ranking: pd.DataFrame, paths, spec_folder: Path, confirm) -> str | None:
+    """The setting whose values are those the confirm specs state (the literal reading),
+    if the screen has it: each path's value as the first confirm spec resolves it."""
+    from sensecost.runner.load import load_spec
+
+    if not confirm:
+        return None
+    spec = load_spec(spec_folder / f"{confirm[0]}.yaml")[0].spec
+    agents = spec.resolved_agents()
+    wanted = {}
+    for p in paths:
+        parts = p.split(".")
+        if parts[0] == "agents":
+            name = parts[1] if parts[1] != "*" else next(iter(agents))
+            if name not in agents:
+                continue
+            wanted[p] = getattr(agents[name], parts[2])
+        else:
+            wanted[p] = getattr(spec, p)
+    for row in ranking.itertuples(index=False):
+        r = row._asdict()
+        if all(_same(r[p], v) for p, v in wanted.items()):
+            return r["setting"]
+    return None
+
+
+def _same(a, b) -> bool:
+    if isinstance(b, bool) or isinstance(a, bool):
+        return str(a).lower() == str(b).lower()
+    try:
+        return math.isclose(float(a), float(b))
+    except (TypeError, ValueError):
+        return str(a) == str(b)
