@@ -14,9 +14,10 @@ epsilon: {start: 1.0, end: 0.0}
 eval: {every: 100, episodes: 10, final_episodes: 100}
 envs: [cliff1, cliff1-stochastic, cliff2, cliff2-stochastic,
        zigzag1, zigzag1-stochastic, zigzag2, zigzag2-stochastic]
-agents:
-  q:    {kind: q}
-  ours: {kind: skip, k_max: 7, cost: 0.01}
+agents:   # the thesis' literal reading, stated (docs/readings.md)
+  q:    {kind: q, cost: 0.01, cost_mode: skip_reward, cost_in_q: false}
+  ours: {kind: skip, k_max: 7, cost: 0.01, cost_mode: skip_reward, cost_in_q: false,
+         skip_bootstrap: q}
 variants:
   thesis: {}
   gamma0.99: {gamma: 0.99}

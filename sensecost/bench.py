@@ -136,11 +136,12 @@ def run_pipeline_bench(
     compare its wall time with the kernel bound.
 
     Keys: ``spec``, ``backend``, ``runs`` (computed), ``jobs`` (workers started),
-    ``cores``, ``plan_seconds`` (reading and validating the spec, building the runs),
-    ``startup_seconds`` (loading the kernels and starting the workers),
-    ``execute_seconds`` (from the start of the run until the last run was stored),
-    ``outputs_seconds`` (manifest and tidy tables after that), ``wall_seconds`` (all of
-    these), ``kernel_seconds`` (summed over the runs: time inside the kernels),
+    ``cores``, ``plan_seconds`` (importing the runner if it is not yet, reading and
+    validating the spec, building the runs), ``startup_seconds`` (loading the kernels
+    and starting the workers; part of the next), ``execute_seconds`` (from the start of
+    the run until the last run was stored), ``outputs_seconds`` (the outputs after that:
+    manifest, tables, figures), ``wall_seconds`` (plan, execute and outputs),
+    ``kernel_seconds`` (summed over the runs: time inside the kernels),
     ``kernel_bound_seconds`` (``kernel_seconds / jobs``: the wall time of perfectly
     parallel kernels and nothing else), ``ratio`` (``wall_seconds`` over the bound) and
     ``execute_ratio`` (``execute_seconds`` over the bound).
@@ -189,3 +190,33 @@ def run_pipeline_bench(
         "ratio": (t2 - t0) / bound if bound else float("nan"),
         "execute_ratio": (last[0] - t1) / bound if bound else float("nan"),
     }
+
+
+def run_pipeline_bench_fresh(
+    spec: str | Path = PIPELINE_SPEC,
+    jobs: int | None = None,
+    backend: str = "processes",
+    tidy: bool = True,
+) -> dict:
+    """``run_pipeline_bench`` in a new Python process, which starts as ``sensecost run``
+    does: nothing of the runner imported, the kernels not loaded (their first call is in
+    ``startup_seconds``). Same keys.
+
+    Raises:
+        RuntimeError: the benchmark failed; the message ends with the process' stderr.
+    """
+    import json
+    import subprocess
+    import sys
+
+    code = (
+        "import json, sys; from sensecost.bench import run_pipeline_bench; "
+        "print(json.dumps(run_pipeline_bench(**json.loads(sys.argv[1]))))"
+    )
+    args = {"spec": str(spec), "jobs": jobs, "backend": backend, "tidy": tidy}
+    done = subprocess.run(
+        [sys.executable, "-c", code, json.dumps(args)], capture_output=True, text=True
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"the pipeline benchmark failed: {done.stderr.strip()[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])

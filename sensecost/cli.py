@@ -282,8 +282,15 @@ def show(target: TargetArg, env: EnvOpt = None, point: PointOpt = None) -> None:
     console.print("S start, G goal, P pit, . free, ~ stochastic, # wall", style="dim")
 
 
-#: solve's settings without a spec agent (the thesis' k_max and gamma, the project's c).
-SOLVE_DEFAULTS = {"k_max": 7, "cost": 0.01, "cost_mode": "skip_reward", "gamma": 1.0}
+def _solve_defaults() -> dict:
+    """solve's settings without a spec agent: the skip agent's defaults (AgentSpec)."""
+    from sensecost.agents.spec import AgentSpec
+
+    return AgentSpec(kind="skip").objective()
+
+
+#: solve's settings without a spec agent (the skip agent's: k_max, cost, cost_mode, gamma).
+SOLVE_DEFAULTS = _solve_defaults()
 
 
 def _check_solve_limits(mdp, *, k_max: int, cost: float, gamma: float, horizon: int) -> None:
@@ -438,12 +445,13 @@ def bench(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Time the kernels (q, skip, temporl, amrl) against their pure-Python twins; with
-    --pipeline, also the whole pipeline of a spec against its kernel bound.
+    --pipeline, also the whole pipeline of a spec (in a new process, from an empty
+    temporary cache) against its kernel bound.
 
     JSON keys are documented in ``sensecost.bench.run_bench`` (and, under ``pipeline``,
     ``sensecost.bench.run_pipeline_bench``).
     """
-    from sensecost.bench import run_bench, run_pipeline_bench
+    from sensecost.bench import run_bench, run_pipeline_bench_fresh
 
     _load(env)
     if pipeline:
@@ -458,7 +466,8 @@ def bench(
             raise fail(str(exc)) from None
     figures = run_bench(env=env, episodes=episodes, seed=seed, repeats=repeats)
     if pipeline:
-        figures["pipeline"] = run_pipeline_bench(path, jobs=jobs, backend=backend)
+        # in a new process, as `sensecost run` starts: nothing loaded yet
+        figures["pipeline"] = run_pipeline_bench_fresh(path, jobs=jobs, backend=backend)
     if as_json:
         print(json.dumps(figures))
         return
@@ -499,10 +508,10 @@ def _print_pipeline(f: dict) -> None:
         f"{f['jobs']} {f['backend']} worker(s) on {f['cores']} cores",
     )
     for key, name in (
-        ("plan_seconds", "read, validate, build the runs"),
+        ("plan_seconds", "import the runner, read and validate the spec, build the runs"),
         ("startup_seconds", "load the kernels, start the workers"),
-        ("execute_seconds", "until the last run is stored"),
-        ("outputs_seconds", "manifest and tidy tables"),
+        ("execute_seconds", "until the last run is stored (startup included)"),
+        ("outputs_seconds", "write the outputs (manifest, tables, figures)"),
         ("wall_seconds", "wall time"),
         ("kernel_seconds", "inside the kernels (summed over runs)"),
         ("kernel_bound_seconds", f"kernel bound (summed / {f['jobs']} jobs)"),
@@ -676,7 +685,8 @@ def _summary_table(summary, title: str) -> Table:
         values = []
         for c in cols:
             v = getattr(row, c)
-            values.append(f"{v:.3f}" if isinstance(v, float) else str(v))
+            metric = c not in ("point", "env", "agent", "n_seeds") and isinstance(v, int | float)
+            values.append(f"{v:.3f}" if metric else str(v))
         table.add_row(*values)
     return table
 

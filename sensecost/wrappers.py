@@ -17,6 +17,8 @@ from gymnasium import spaces
 from gymnasium.utils import RecordConstructorArgs
 from gymnasium.wrappers import TimeLimit
 
+from sensecost.agents.spec import AgentSpec
+
 COST_MODES = ("skip_reward", "observation_cost")
 
 
@@ -62,9 +64,9 @@ class SensingCost(gymnasium.Wrapper, RecordConstructorArgs):
     def __init__(
         self,
         env: gymnasium.Env,
-        k_max: int = 7,
-        cost: float = 0.01,
-        cost_mode: str = "skip_reward",
+        k_max: int = AgentSpec.model_fields["k_max"].default,
+        cost: float = AgentSpec.model_fields["cost"].default,
+        cost_mode: str = AgentSpec.model_fields["cost_mode"].default,
         gamma: float = 1.0,
     ):
         if not isinstance(k_max, Integral) or isinstance(k_max, bool) or k_max < 1:

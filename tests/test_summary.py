@@ -127,7 +127,7 @@ def test_limits_follow_each_agents_objective():
         "gamma": 0.9,  # (with gamma 1 any path within the time limit is optimal)
         "envs": [{"name": "line", "map": ["S....G"], "max_steps": 12}],
         "agents": {
-            "q": {"kind": "q"},
+            "q": {"kind": "q", "cost": 0.0},
             "ours": {"kind": "skip", "k_max": 3, "cost": 0.0},
             "fixed2": {"kind": "fixed", "k": 2},
         },
@@ -172,7 +172,8 @@ def test_published_frames_round_trip_through_csv(hand):
     back = published(runs)
     assert list(back.columns) == list(runs.columns)
     assert back.point.tolist() == ["", ""] and back.k.isna().all()
-    assert back.cost_in_q.tolist() == [False, False]
+    assert back.cost_in_q.tolist() == runs.cost_in_q.tolist()
+    assert back.cost_mode.tolist() == runs.cost_mode.tolist()
     np.testing.assert_array_equal(back.ext_return, runs.ext_return)
     frame = pd.DataFrame({"point": [""], "x": [math.inf], "y": [1 / 3]})
     again = read_csv(published(frame).to_csv(index=False))

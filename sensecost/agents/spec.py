@@ -85,20 +85,21 @@ class AgentSpec(Strict):
         "cost_mode. The thesis gives no value; 0.01 is this project's default.",
     )
     cost_mode: Literal["skip_reward", "observation_cost"] = Field(
-        "skip_reward",
+        "observation_cost",
         description="skip_reward: +c on every step that is not observed (eq. 3.1, "
         "'r_int(t) = 0 if observing at timestep t, c otherwise'). observation_cost: -c on "
         "every observed step, once per decision (chapter 1: 'the agent can either choose "
         "to observe at a cost, or to skip sensing the environment (at no cost)').",
     )
     cost_in_q: bool = Field(
-        False,
+        True,
         description="Whether Q's one-step updates learn the total reward r_ext + r_int "
         "(eq. 3.2, 'the total reward function can be expressed as r = r_ext(s_t) + "
-        "r_int(t)') or the extrinsic reward only (the skip table always learns the total).",
+        "r_int(t)') or the extrinsic reward only (the skip table always learns the total). "
+        "The thesis' 'vanilla Q-learning' baseline is kind q with cost_in_q false.",
     )
     skip_bootstrap: Literal["q", "j_greedy", "j_max"] = Field(
-        "q",
+        "j_greedy",
         description="skip: what J's target bootstraps from at the state s' where a "
         "macro-step ends. q: gamma^n max_a Q(s'). j_greedy: gamma^n max_k J(s', a*, k) for "
         "the greedy action a* of Q(s'), the value of the composite greedy policy "

@@ -70,6 +70,8 @@ SWEEP_RANGE = (0.0, 0.85)
 #: Colormap of the state-visit heatmaps.
 VISITS_CMAP = "magma_r"
 LINESTYLES = ("-", "--", ":", "-.")
+#: Sweep points named on the x axis of ``plot_sweep`` (more are numbered).
+MAX_TICK_LABELS = 12
 
 #: Axis label of each metric.
 METRIC_LABELS = {
@@ -362,7 +364,11 @@ def plot_sweep(summary: pd.DataFrame, metric: str = "ext_return", ax: Axes | Non
             markersize=4, capsize=2, linewidth=1.3, label=label,
         )  # fmt: skip
         drawn.lines[0].set_gid(series_gid("sweep", env, agent))  # the data line
-    ax.set_xticks(range(len(points)), points, rotation=30 if len(points) > 4 else 0, fontsize=7)
+    if len(points) <= MAX_TICK_LABELS:
+        ax.set_xticks(range(len(points)), points, rotation=30 if len(points) > 4 else 0, fontsize=7)
+    else:  # too many to name: their positions, in the order of summary.csv
+        ax.set_xlabel(f"sweep point (1 .. {len(points)}, in the order of summary.csv)")
+        ax.set_xticks(range(len(points)), [str(i + 1) for i in range(len(points))], fontsize=5)
     ax.set_ylabel(METRIC_LABELS.get(metric, metric))
     ax.grid(True, alpha=0.3, linewidth=0.6)
     return fig

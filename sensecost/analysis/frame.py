@@ -212,13 +212,20 @@ def _concat(parts: list[np.ndarray], dtype) -> np.ndarray:
 # ------------------------------------------------------------------ published tables
 
 
-#: How every published CSV writes floats (6 significant digits).
+#: How every published CSV writes floats: 6 significant digits.
 FLOAT_FORMAT = "%.6g"
+
+
+def format_float(x: float) -> str:
+    """``FLOAT_FORMAT``, with a decimal point kept on whole numbers ("1.0", not "1"), so
+    that a float column reads back as floats."""
+    text = FLOAT_FORMAT % x
+    return text if any(c in text for c in ".eEnN") else f"{text}.0"
 
 
 def csv_text(frame: pd.DataFrame) -> str:
     """A frame as the CSV text sensecost publishes."""
-    return frame.to_csv(index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
+    return frame.to_csv(index=False, float_format=format_float, lineterminator="\n")
 
 
 def read_csv(source: str | Path) -> pd.DataFrame:

@@ -4,7 +4,7 @@ Backends:
 
 - ``processes`` (the default; ``loky`` is its former name): worker processes on this
   machine, forked from this process once it has loaded the kernels, so a worker starts in
-  milliseconds. Each worker computes one run at a time and has at most two queued. A
+  milliseconds. Each worker computes one run at a time and has a few queued. A
   worker that dies (the out-of-memory killer, a segfault, a kill) costs only the run it
   was computing: that run is reported as failed, its queued runs go to the other
   workers, and a new worker takes its place.
@@ -48,9 +48,10 @@ BACKENDS = ("processes", "threads", "dask")
 BACKEND_ALIASES = {"loky": "processes"}
 #: Seconds to reach a Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT = 5.0
-#: Runs a worker holds at once: the one it computes and the next, so it never waits for
-#: the main process between runs.
-QUEUE_DEPTH = 2
+#: Runs a worker holds at once: the one it computes and three more, so it does not wait
+#: for the main process between runs (with 2, workers of short runs on a busy machine
+#: idled for about 1.5 ms a run).
+QUEUE_DEPTH = 4
 
 
 class BackendError(Exception):
@@ -215,12 +216,21 @@ class _Processes:
             self._fork_worker()
 
     def _fork_worker(self) -> None:
-        parent, child = self.ctx.Pipe()
+        # One pipe each way; the results pipe holds a whole run (1 MB where Linux allows),
+        # so a worker hands a result over and goes on computing without waiting for the
+        # main process to read it.
+        tasks_in, tasks_out = self.ctx.Pipe(duplex=False)
+        results_in, results_out = self.ctx.Pipe(duplex=False)
+        _grow_pipe(results_out)
+        ours = (tasks_out, results_in)
         # A forked child inherits the main process' ends of every pipe; it closes them, so
         # that each worker sees end-of-file when the main process goes away.
-        inherited = [s.conn for s in self.slots] + [parent] if self.method == "fork" else []
+        inherited = [c for s in self.slots for c in (s.conn, s.results)] + list(ours)
         proc = self.ctx.Process(
-            target=_worker_main, args=(child, inherited), daemon=True, name="sensecost-worker"
+            target=_worker_main,
+            args=(tasks_in, results_out, inherited if self.method == "fork" else []),
+            daemon=True,
+            name="sensecost-worker",
         )
         try:
             with warnings.catch_warnings():
@@ -230,16 +240,17 @@ class _Processes:
                 warnings.filterwarnings("ignore", ".*fork.*", DeprecationWarning)
                 proc.start()
         except OSError as exc:  # no memory or process slot left for another process
-            parent.close()
-            child.close()
+            for conn in (tasks_in, tasks_out, results_in, results_out):
+                conn.close()
             if not self.slots:
                 raise BackendError(
                     f"cannot start a worker process ({exc}); free memory, lower --jobs, or "
                     "use --backend threads"
                 ) from None
             return  # go on with the workers there are
-        child.close()
-        self.slots.append(_Slot(proc, parent))
+        tasks_in.close()
+        results_out.close()
+        self.slots.append(_Slot(proc, tasks_out, results_in))
         self.started += 1
 
     @property
@@ -264,13 +275,13 @@ class _Processes:
         self._feed()
         handles = {}
         for slot in self.slots:
-            handles[slot.conn] = slot
+            handles[slot.results] = slot
             handles[slot.proc.sentinel] = slot
         ready = wait_ready(list(handles), timeout) if handles else []
         dead = []
         for handle in ready:
             slot = handles[handle]
-            if handle is slot.conn:
+            if handle is slot.results:
                 self._receive(slot)
             if (handle is slot.proc.sentinel or slot.broken) and slot not in dead:
                 dead.append(slot)
@@ -290,8 +301,8 @@ class _Processes:
 
     def _receive(self, slot: _Slot) -> None:
         try:
-            while slot.running and slot.conn.poll():
-                item: _Done = slot.conn.recv()
+            while slot.running and slot.results.poll():
+                item: _Done = slot.results.recv()
                 slot.running.remove(item.index)
                 self.inbox.append(item)
         except (EOFError, OSError):
@@ -305,7 +316,7 @@ class _Processes:
         if slot.proc.is_alive():  # its pipe broke but it runs: end it
             slot.proc.kill()
             slot.proc.join(timeout=5)
-        slot.conn.close()
+        slot.close_pipes()
         self.slots.remove(slot)
         if slot.running:
             first, *queued = slot.running
@@ -334,16 +345,21 @@ class _Processes:
             if slot.proc.is_alive():
                 slot.proc.kill()
                 slot.proc.join(timeout=1)
-            slot.conn.close()
+            slot.close_pipes()
         self.slots = []
 
 
 @dataclass(eq=False)
 class _Slot:
     proc: multiprocessing.process.BaseProcess
-    conn: object
+    conn: object  # runs to compute go out here
+    results: object  # and come back here
     running: list[int] = field(default_factory=list)  # indices, in the order sent
     broken: bool = False
+
+    def close_pipes(self) -> None:
+        self.conn.close()
+        self.results.close()
 
     @property
     def pid(self) -> int:
@@ -370,8 +386,17 @@ def _death_message(proc) -> str:
     )
 
 
-def _worker_main(conn, inherited) -> None:
-    """A worker process: compute the runs sent through ``conn`` until told to stop."""
+def _grow_pipe(conn, size: int = 1 << 20) -> None:
+    """Let the pipe behind ``conn`` hold ``size`` bytes (Linux; elsewhere a no-op)."""
+    with contextlib.suppress(ImportError, AttributeError, OSError):
+        import fcntl
+
+        fcntl.fcntl(conn.fileno(), fcntl.F_SETPIPE_SZ, size)
+
+
+def _worker_main(tasks, results, inherited) -> None:
+    """A worker process: compute the runs that come through ``tasks`` and send each back
+    through ``results``, until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides on Ctrl-C
     for other in inherited:
         other.close()
@@ -381,13 +406,13 @@ def _worker_main(conn, inherited) -> None:
             sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
     while True:
         try:
-            message = conn.recv()
+            message = tasks.recv()
         except (EOFError, OSError):
             return
         if message is None:
             return
         try:
-            conn.send(_compute(*message))
+            results.send(_compute(*message))
         except (EOFError, OSError):
             return
 

@@ -4,24 +4,25 @@ Always:
 
 - ``manifest.json``: the resolved spec, sweep points, seeds, versions (package, kernel,
   analysis code), each run's key, status, timing and the commit that computed it, the
-  list of outputs, and the digest of the inputs they were made from;
+  list of outputs (per figure: its CSVs and how to redraw it), and the digest of the
+  inputs they were made from;
 - ``runs.csv``: the runs frame (one row per run; ``sensecost.analysis.frame``);
 - ``summary.csv``: one row per (point, env, agent), 95% CIs and DP limits; ``table.md``;
-- ``curves.csv``: learning curves; ``costs.csv``: returns net of observation prices;
-- ``final.png``: the final greedy metrics with CIs (from summary.csv).
+- ``curves.csv``: learning curves; ``costs.csv``: returns net of observation prices.
 
-By structure: ``curves.png`` (at most ``MAX_PANEL_ENVS`` envs; from curves.csv);
-``speed.csv`` (runs with evaluation points); ``sweep.png`` (several sweep points or
-variants; from summary.csv); for grid envs whose final episodes were recorded (at most
-``MAX_PANEL_ENVS``), ``trajectories.csv``, ``visits.csv`` and one
-``trajectories_<env>.png`` each; across at least ``beyond.AGGREGATE_MIN_ENVS`` envs with a
-positive DP optimum, ``aggregate.csv``, ``improvement.csv``, ``profiles.csv`` and their
-figures. With ``tidy``: ``episodes.parquet`` and ``evals.parquet`` (or ``.csv``).
+By structure (never by name): with at most ``MAX_PANEL_ENVS`` envs, ``final.png`` (from
+summary.csv) and ``curves.png`` (from curves.csv), restricted to the first sweep point
+beyond ``MAX_SERIES`` series; ``sweep.png`` with several sweep points or variants (from
+summary.csv); ``trajectories.csv``, ``visits.csv`` and one ``trajectories_<env>.png``
+per grid env whose final episodes were recorded (``MAX_TRAJECTORY_SERIES`` series at
+most); ``speed.csv`` when runs have evaluation points; across at least
+``beyond.AGGREGATE_MIN_ENVS`` envs with a positive DP optimum, ``aggregate.csv``,
+``improvement.csv``, ``profiles.csv`` and their figures. With ``tidy``:
+``episodes.parquet`` and ``evals.parquet`` (or ``.csv``).
 
-Every figure is drawn from its published CSV read back (``frame.published``), and the
-manifest names, per figure, its CSVs and how to redraw it (``draw_figure``). Outputs are
-rebuilt only when their inputs change (``inputs_digest``: spec, stored runs, analysis
-code version); a file is rewritten only when its bytes change.
+Every figure is drawn from its published CSV read back (``frame.read_csv`` of the very
+text written). Outputs are rebuilt only when their inputs change (``inputs_digest``:
+spec, stored runs, analysis code version); a file is rewritten only when its bytes change.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -61,8 +63,12 @@ ANALYSIS_SOURCES = (
 #: Modules that turn a spec file into its tasks beyond what ``KERNEL_VERSION`` covers
 #: (sweep expansion and labels, YAML reading, output folders): part of ``quick_digest``.
 PLAN_SOURCES = ("runner/load.py", "runner/matrix.py", "runner/session.py", "runner/yamlio.py")
-#: Learning-curve and trajectory figures are drawn for at most this many envs.
+#: The per-env figures (final metrics, learning curves, sweeps, trajectories) are drawn
+#: for at most this many envs (beyond, the aggregates across envs say more).
 MAX_PANEL_ENVS = 12
+#: The learning-curve and final-metric figures draw at most this many (point, agent)
+#: series (lines or bars per env); beyond it, the first sweep point's (``drawn_points``).
+MAX_SERIES = 16
 #: Trajectories and visits are published for at most this many (point, env, agent)
 #: series: all of them when they fit, else the first point's, whole envs in order while
 #: they fit (a trajectory panel per series: more would not be read, and weigh megabytes).
@@ -411,6 +417,16 @@ def with_labels(frame: pd.DataFrame, summary: pd.DataFrame, columns: list[str]) 
     return merged[[*order[:at], *cols, *order[at:]]]
 
 
+def drawn_points(summary: pd.DataFrame) -> dict:
+    """The args that restrict the learning-curve and final-metric figures to the first
+    sweep point when all points would make more than ``MAX_SERIES`` (point, agent) lines
+    per panel (sweep.png shows every point); {} when all fit."""
+    series = summary[["point", "agent"]].drop_duplicates()
+    if len(series) <= MAX_SERIES:
+        return {}
+    return {"points": [str(summary.point.iloc[0])]}
+
+
 def trajectory_series(keys: list[tuple]) -> list[tuple]:
     """The (point, env, agent) series whose trajectories are published: every one up to
     ``MAX_TRAJECTORY_SERIES``, else the first point's, whole envs while they fit."""
@@ -504,16 +520,20 @@ def grid_frames(tasks, results, runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.Da
 # ----------------------------------------------------------------------------- figures
 
 
-def _draw_curves(frames, envs=None):
+def _points(frame: pd.DataFrame, points: list[str] | None) -> pd.DataFrame:
+    return frame if points is None else frame[frame.point.isin(points)]
+
+
+def _draw_curves(frames, envs=None, points=None):
     from sensecost.analysis import figures
 
-    return figures.curves_figure(frames["curves.csv"], envs=envs)
+    return figures.curves_figure(_points(frames["curves.csv"], points), envs=envs)
 
 
-def _draw_final(frames):
+def _draw_final(frames, points=None):
     from sensecost.analysis import figures
 
-    return figures.final_figure(frames["summary.csv"])
+    return figures.final_figure(_points(frames["summary.csv"], points))
 
 
 def _draw_sweep(frames):
@@ -568,7 +588,9 @@ def png_bytes(fig) -> bytes:
     width, height = fig.get_size_inches()
     dpi = min(DPI, int((MAX_PIXELS / (width * height)) ** 0.5))
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    with warnings.catch_warnings():  # a crowded figure is still saved, as it is
+        warnings.filterwarnings("ignore", "constrained_layout not applied", UserWarning)
+        fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
 
 
@@ -653,10 +675,11 @@ def render(
             base = baseline_agent(spec, runs)
             tables["speed.csv"] = beyond.speed_table(evals, summary, base, seed=seed)
         texts["table.md"] = markdown_table(summary)
-        figures["final.png"] = {"kind": "final", "data": ["summary.csv"], "args": {}}
+        shown = drawn_points(summary)
         envs = list(dict.fromkeys(summary.env))
-        if len(envs) <= MAX_PANEL_ENVS:
-            figures["curves.png"] = {"kind": "curves", "data": ["curves.csv"], "args": {}}
+        if len(envs) <= MAX_PANEL_ENVS:  # figures with a panel or a bar group per env
+            figures["final.png"] = {"kind": "final", "data": ["summary.csv"], "args": shown}
+            figures["curves.png"] = {"kind": "curves", "data": ["curves.csv"], "args": shown}
             traj, visits = grid_frames(tasks, results, runs)
             if not visits.empty:
                 tables["trajectories.csv"] = with_labels(traj, summary, labels)
@@ -667,7 +690,7 @@ def render(
                         "data": ["trajectories.csv", "visits.csv"],
                         "args": {"env": env},
                     }
-        if summary.point.nunique() > 1:
+        if summary.point.nunique() > 1 and len(envs) <= MAX_PANEL_ENVS:
             figures["sweep.png"] = {"kind": "sweep", "data": ["summary.csv"], "args": {}}
         tables.update(_aggregates(plan, runs, evals, summary, seed))
         if "aggregate.csv" in tables:
