@@ -21,6 +21,7 @@ from __future__ import annotations
 import io
 import json
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -59,11 +60,9 @@ def swept_paths(tasks: Sequence[RunTask]) -> list[str]:
     return list(dict.fromkeys(p for t in tasks for p in t.values))
 
 
-def _reserved() -> set[str]:
-    from sensecost.agents.spec import AgentSpec
-
-    fields = AgentSpec(kind="q").settings()
-    return {"point", *ENV_COLUMNS, "agent", "seed", *fields}
+@lru_cache(maxsize=1)
+def _reserved() -> frozenset[str]:
+    return {"point", *ENV_COLUMNS, "agent", "seed", *_settings_columns()}
 
 
 def swept_column(path: str) -> str:
@@ -168,38 +167,68 @@ def run_frame(
     return frame
 
 
+def label_columns(ids: pd.DataFrame) -> list[str]:
+    """The columns of a frame built from ``task_frame`` (runs, summary, ...) that tell its
+    groups apart: point, the swept-value columns (those between point and env), env,
+    agent, seed (where present), kind, and every other env or settings column whose
+    values differ between rows; the constant ones are in runs.csv and the manifest."""
+    cols = list(ids.columns)
+    swept = cols[1 : cols.index("env")] if "point" in cols and "env" in cols else []
+    fixed = ["point", *swept, *(c for c in ("env", "agent", "seed", "kind") if c in cols)]
+    candidates = [*ENV_COLUMNS, *_settings_columns()]
+    varying = [
+        c for c in candidates if c in cols and c not in fixed and ids[c].nunique(dropna=False) > 1
+    ]
+    return [c for c in cols if c in fixed or c in varying]
+
+
+def _settings_columns() -> list[str]:
+    from sensecost.agents.spec import AgentSpec
+
+    return list(AgentSpec(kind="q").settings())
+
+
 def eval_frame(
     tasks: Sequence[RunTask],
     results: dict,
-    settings: bool = True,
+    columns: Sequence[str] | None = None,
     metrics: Sequence[str] = METRICS,
 ) -> pd.DataFrame:
-    """One row per (stored task, evaluation point): the ``task_frame`` columns (only
-    point, env, agent and seed without ``settings``), ``episode`` (training episodes
-    completed) and each of ``metrics`` averaged over that point's greedy episodes."""
+    """One row per (stored task, evaluation point): the ``task_frame`` columns (or only
+    ``columns`` of them), ``episode`` (training episodes completed) and each of
+    ``metrics`` averaged over that point's greedy episodes."""
     stored = [t for t in tasks if t.key in results]
     rs = [results[t.key] for t in stored]
-    ids = task_frame(stored)
-    if not settings:
-        ids = ids[[*GROUP, "seed"]] if len(ids) else pd.DataFrame(columns=[*GROUP, "seed"])
-    frame = repeat_rows(ids, [len(r.eval_after) for r in rs])
+    frame = repeat_rows(_ids(stored, columns), [len(r.eval_after) for r in rs])
     frame["episode"] = _concat([r.eval_after for r in rs], np.int64)
     for m in metrics:
         frame[m] = _concat([episode_metric(r.eval, m).mean(axis=1) for r in rs], np.float64)
     return pd.DataFrame(frame)
 
 
-def episode_frame(tasks: Sequence[RunTask], results: dict) -> pd.DataFrame:
-    """One row per (stored task, training episode): the ``task_frame`` columns,
-    ``episode`` (1-based) and the episode's ``ext_return``, ``total_return``, ``steps``,
-    ``decisions``, ``observations`` and ``outcome`` (0 truncated, 1 goal, 2 fail)."""
+def episode_frame(
+    tasks: Sequence[RunTask], results: dict, columns: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """One row per (stored task, training episode): the ``task_frame`` columns (or only
+    ``columns`` of them), ``episode`` (1-based) and the episode's ``ext_return``,
+    ``total_return``, ``steps``, ``decisions``, ``observations`` and ``outcome``
+    (0 truncated, 1 goal, 2 fail)."""
     stored = [t for t in tasks if t.key in results]
     rs = [results[t.key] for t in stored]
-    frame = repeat_rows(task_frame(stored), [len(r.train.steps) for r in rs])
+    frame = repeat_rows(_ids(stored, columns), [len(r.train.steps) for r in rs])
     frame["episode"] = _concat([np.arange(1, len(r.train.steps) + 1) for r in rs], np.int64)
     for name in ("ext_return", "total_return", "steps", "decisions", "observations", "outcome"):
         frame[name] = _concat([getattr(r.train, name) for r in rs], None)
     return pd.DataFrame(frame)
+
+
+def _ids(stored: Sequence[RunTask], columns: Sequence[str] | None) -> pd.DataFrame:
+    ids = task_frame(stored)
+    if columns is None:
+        return ids
+    if not len(ids):
+        return pd.DataFrame(columns=list(columns))
+    return ids[list(columns)]
 
 
 def _concat(parts: list[np.ndarray], dtype) -> np.ndarray:

@@ -150,14 +150,15 @@ def contrasts(
         levels = list(dict.fromkeys(frame[factor]))
         means = {lv: frame.loc[frame[factor] == lv, "value"].mean() for lv in levels}
         spread = max(means.values()) - min(means.values()) if means else math.nan
-        base = frame[frame[factor] == levels[0]].set_index(others)["value"] if others else None
+        base = frame.loc[frame[factor] == levels[0], [*others, "value"]]
+        base = base.rename(columns={"value": "base"})
         for lv in levels:
             mine = frame[frame[factor] == lv]
             if others:
-                matched = mine.set_index(others)["value"]
-                both = matched.index.intersection(base.index)
-                diffs = matched.loc[both] - base.loc[both]
-                paired, pairs = float(diffs.mean()) if len(both) else math.nan, len(both)
+                matched = mine[[*others, "value"]].merge(base, on=others, how="inner")
+                diffs = matched["value"] - matched["base"]
+                paired = float(diffs.mean()) if len(matched) else math.nan
+                pairs = len(matched)
             else:
                 paired = float(mine["value"].mean() - means[levels[0]])
                 pairs = len(mine)
@@ -240,13 +241,13 @@ def confirm_plans(ranking: pd.DataFrame, paths, specs: Sequence[Path], top: int,
     from sensecost.runner.session import plan
 
     out = []
-    for row in ranking.head(top).itertuples(index=False):
-        series = pd.Series(row._asdict())
+    for _, series in ranking.head(top).iterrows():
+        row = series  # columns are dotted paths: not attribute names
         for spec in specs:
             agents = list(load_spec(spec)[0].spec.agents)
             p = plan(spec, out=root, overrides=setting_overrides(series, paths, agents))
-            folder = root / f"best-{row.rank}" / p.points[0].spec.name
-            out.append((row.rank, row.setting, dataclasses.replace(p, out_dir=folder)))
+            folder = root / f"best-{row['rank']}" / p.points[0].spec.name
+            out.append((row["rank"], row["setting"], dataclasses.replace(p, out_dir=folder)))
     return out
 
 
@@ -260,12 +261,39 @@ def _facts_by_setting(verdict_list: Sequence[Verdict]) -> pd.DataFrame:
 
 
 def never_reproduced(verdict_list: Sequence[Verdict], settings_kept: set[str]) -> list[str]:
-    """The facts that hold in none of ``settings_kept``: ids, in the order first seen."""
+    """The facts that fail in some of ``settings_kept`` and hold in none (facts no setting
+    could decide are not listed): ids, in the order first seen."""
     holds: dict[str, bool] = {}
+    decided: set[str] = set()
     for v in verdict_list:
         if v.point in settings_kept:
             holds[v.id] = holds.get(v.id, False) or v.verdict is True
-    return [i for i, ok in holds.items() if not ok]
+            if v.verdict is not None:
+                decided.add(v.id)
+    return [i for i, ok in holds.items() if not ok and i in decided]
+
+
+def fact_names(ids: Sequence[str]) -> list[str]:
+    """Fact ids for reading: table cells grouped by (table, env, agent, metric) with their
+    protocols (``Table 4.1 cliff1 q reward (greedy, train)``), other ids as they are."""
+    cells: dict[tuple, list[str]] = {}
+    out: list[str] = []
+    for i in ids:
+        parts = i.split("/")
+        if i.startswith("table-") and len(parts) == 5:
+            key = (parts[0].removeprefix("table-"), *parts[1:4])
+            if key not in cells:
+                cells[key] = []
+                out.append(key)
+            cells[key].append(parts[4])
+        else:
+            out.append(i)
+    return [
+        f"Table {k[0]} {k[1]} {k[2]} {k[3]} ({', '.join(cells[k])})"
+        if isinstance(k, tuple)
+        else f"`{k}`"
+        for k in out
+    ]
 
 
 def _values_text(row: pd.Series, paths: Sequence[str]) -> str:
@@ -290,8 +318,7 @@ def _ranking_markdown(ranking: pd.DataFrame, paths: Sequence[str], limit: int) -
         "distance",
     ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for row in ranking.head(limit).itertuples(index=False):
-        r = row._asdict()
+    for r in ranking.head(limit).to_dict("records"):
         protocol = (
             "greedy"
             if (r["reward_mad_greedy"] + r["steps_mad_greedy"] / 100 <= r["distance"] + 1e-12)
@@ -373,9 +400,8 @@ def study_markdown(
         out.append("\n".join(f"- {s}" for s in contrast_sentences))
     if unreproduced:
         out.append(
-            "**What no setting reproduces** (facts that hold in none of the ranked settings): "
-            + ", ".join(f"`{i}`" for i in unreproduced)
-            + "."
+            "**What no setting reproduces** (facts that fail in some ranked setting and hold "
+            "in none): " + "; ".join(fact_names(unreproduced)) + "."
         )
     return "\n\n".join(out) + "\n"
 
@@ -409,9 +435,9 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     if literal is not None and literal not in set(chosen["setting"]):
         chosen = pd.concat([chosen, ranking[ranking["setting"] == literal]])
     confirmed, conf_rows, tables = [], [], {}
-    for row in chosen.itertuples(index=False):
-        series = pd.Series(row._asdict())
-        name = "literal reading" if row.setting == literal else f"rank {row.rank}"
+    for _, series in chosen.iterrows():
+        setting, rank_of = series["setting"], int(series["rank"])
+        name = f"rank {rank_of}" + (" (the literal reading)" if setting == literal else "")
         found = []
         for spec in specs:
             from sensecost.runner.load import load_spec
@@ -420,14 +446,14 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
             agents = list(load_spec(spec)[0].spec.agents)
             over = {**setting_overrides(series, paths, agents), **(overrides or {})}
             p = plan(spec, out=folder, overrides=over)
-            tag = "literal" if row.setting == literal else f"best-{row.rank}"
+            tag = f"best-{rank_of}" if rank_of <= report.rank.top else "literal"
             p = dataclasses.replace(p, out_dir=folder / tag / p.points[0].spec.name)
             res = run(p)
             for v in evaluate_report(res):
                 found.append(v)
                 conf_rows.append(
                     {
-                        "setting": row.setting,
+                        "setting": setting,
                         "name": name,
                         "experiment": p.points[0].spec.name,
                         "id": v.id,
@@ -438,10 +464,10 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
             for t in _tables_of(res):
                 from sensecost.analysis.readme import thesis_table_markdown
 
-                if row.setting == literal or row.rank == 1:
+                if setting == literal or rank_of == 1:
                     title = (
                         "the thesis' literal reading"
-                        if row.setting == literal
+                        if setting == literal
                         else ("the reading that explains the thesis best (rank 1)")
                     )
                     tables.setdefault(title, {})[t] = thesis_table_markdown(evaluate_report(res), t)
@@ -458,12 +484,17 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
                 "claims_fail": [v.id for v in named if v.verdict is False],
             }
         )
+    from sensecost.runner.load import _short_names
+
+    short = dict(zip(paths, _short_names(paths), strict=True))
     contrast_frames, sentences = [], []
     for target in report.rank.explain:
         env, agent, metric = target.split("/")
         c = contrasts(exp_results.summary, setting_frame, env, agent, metric, paths)
+        if not c.empty:
+            c["factor"] = c["factor"].map(short)
         contrast_frames.append(c)
-        sentences.append(explain_contrast(c, f"On {env}, {agent}'s final {metric}"))
+        sentences.append(explain_contrast(c, f"On {env}, the final {metric} of {agent}"))
     unreproduced = never_reproduced(verdict_list, kept)
     md = study_markdown(
         ranking, paths, screen_seeds, n_facts, literal, confirmed, sentences, unreproduced, tables
@@ -514,8 +545,7 @@ def _literal_setting(ranking: pd.DataFrame, paths, spec_folder: Path, confirm) -
             wanted[p] = getattr(agents[name], parts[2])
         else:
             wanted[p] = getattr(spec, p)
-    for row in ranking.itertuples(index=False):
-        r = row._asdict()
+    for r in ranking.to_dict("records"):
         if all(_same(r[p], v) for p, v in wanted.items()):
             return r["setting"]
     return None
