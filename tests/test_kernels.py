@@ -153,7 +153,7 @@ def test_skip_with_k_max_1_behaves_exactly_like_q():
 
 def test_episode_metrics_are_consistent():
     mdp = load_env("cliff1")
-    params = make_params("skip", k_max=7, cost=0.01)
+    params = make_params("skip", k_max=7, cost=0.01, cost_mode="skip_reward")
     r = train_agent(mdp, params, episodes=300, seed=1)
     t = r.train
     assert np.all(t.decisions >= 1) and np.all(t.decisions <= t.steps)
@@ -320,10 +320,11 @@ def test_pits_and_goals_end_training_episodes():
 def test_legacy_terminal_updates_learn_values_at_terminal_states():
     # TempoRL's public code updates the terminal state's own row; ours never does.
     mdp = load_env("cliff1")
+    literal = {"cost_mode": "skip_reward", "cost_in_q": False}
     legacy = train_agent(
-        mdp, make_params("skip", legacy_terminal_updates=True), episodes=300, seed=4
+        mdp, make_params("skip", legacy_terminal_updates=True, **literal), episodes=300, seed=4
     )
-    clean = train_agent(mdp, make_params("skip"), episodes=300, seed=4)
+    clean = train_agent(mdp, make_params("skip", **literal), episodes=300, seed=4)
     ends = mdp.absorbing
     assert np.all(clean.q[ends] == 0)
     assert np.any(legacy.q[ends] != 0)
@@ -395,7 +396,14 @@ def test_terminal_updates_by_hand(legacy):
     mdp = load_inline(["G", ".", "S"])
     start, middle, goal = 2, 1, 0
     params = make_params(
-        "fixed", k=3, alpha=1.0, gamma=1.0, tie_break="first", legacy_terminal_updates=legacy
+        "fixed",
+        k=3,
+        alpha=1.0,
+        gamma=1.0,
+        tie_break="first",
+        legacy_terminal_updates=legacy,
+        cost_mode="skip_reward",
+        cost_in_q=False,
     )
     for episodes, (q_start, q_middle, q_goal) in {
         1: (0.0, 1.0, 1.0 if legacy else 0.0),

@@ -45,7 +45,9 @@ def tables():
 def one_macro_step(impl, **fields):
     """Train one episode (one macro-step of k = 2) from ``tables()``; returns the tables,
     the episode's metrics and the training visits."""
-    fields = {"tie_break": "first", **fields}
+    # the literal reading unless a test says otherwise (the defaults are another reading)
+    literal = {"cost_mode": "skip_reward", "cost_in_q": False, "skip_bootstrap": "q"}
+    fields = {"tie_break": "first", **literal, **fields}
     p = make_params("skip", k_max=K, cost=C, alpha=1.0, gamma=GAMMA, max_steps=2, **fields)
     Q, J = tables()
     out = Episodes.empty(1)

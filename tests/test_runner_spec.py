@@ -73,9 +73,10 @@ def test_defaults_are_the_thesis_values(tmp_path):
     agent = config.agent
     assert (agent.kind, agent.k_max, agent.gamma, agent.alpha) == ("skip", 7, 1.0, 0.1)
     assert agent.epsilon.model_dump() == {"start": 1.0, "end": 0.0, "decay": "linear"}
-    # the readings' defaults: the thesis' literal reading (eq. 3.1)
-    assert (agent.cost, agent.cost_mode, agent.cost_in_q) == (0.01, "skip_reward", False)
-    assert (agent.skip_bootstrap, agent.k_ties) == ("q", "random")
+    # the default reading (docs/readings.md): a cost per observation, learned by both
+    # tables, J bootstrapping from the composite greedy policy's value
+    assert (agent.cost, agent.cost_mode, agent.cost_in_q) == (0.01, "observation_cost", True)
+    assert (agent.skip_bootstrap, agent.k_ties) == ("j_greedy", "random")
     assert config.env.slip_to == "any"
     assert config.eval.every == 100
     assert config.eval.episodes == 10

@@ -690,9 +690,12 @@ def test_cli_solve_with_observation_cost():
     assert data["cost_mode"] == "observation_cost"
     assert data["optimal_total_return"] == pytest.approx(0.96, abs=1e-12)
     assert data["policy_decisions"] == pytest.approx(4)
+    literal = runner.invoke(app, ["solve", "cliff1", "--cost-mode", "skip_reward", "--json"])
+    assert json.loads(literal.stdout)["optimal_total_return"] == pytest.approx(1.85, abs=1e-12)
+    # without --cost-mode, the skip agent's default reading
     default = json.loads(runner.invoke(app, ["solve", "cliff1", "--json"]).stdout)
-    assert default["cost_mode"] == "skip_reward"
-    assert default["optimal_total_return"] == pytest.approx(1.85, abs=1e-12)
+    assert default["cost_mode"] == "observation_cost"
+    assert default["optimal_total_return"] == pytest.approx(0.96, abs=1e-12)
     table = runner.invoke(app, ["solve", "cliff1", "--cost-mode", "observation_cost"])
     assert table.exit_code == 0
     assert "observation_cost" in table.stdout

@@ -98,7 +98,8 @@ def test_every_named_map_has_a_sensing_id_with_the_default_wrapper():
     defaults = {
         k: v.default for k, v in inspect.signature(SensingCost).parameters.items() if k != "env"
     }
-    assert defaults == {"k_max": 7, "cost": 0.01, "cost_mode": "skip_reward", "gamma": 1.0}
+    # the skip agent's defaults (AgentSpec): one declaration for agents and wrapper
+    assert defaults == {"k_max": 7, "cost": 0.01, "cost_mode": "observation_cost", "gamma": 1.0}
     for name in NAMES:
         spec = gymnasium.spec(f"sensecost/{name}-sensing-v0")
         assert spec.kwargs == {"mdp": name}
@@ -154,7 +155,11 @@ def test_the_time_limit_counts_env_steps_not_decisions():
 
 def test_a_vector_env_of_sensing_ids_steps_each_copy_independently():
     envs = gymnasium.make_vec(
-        "sensecost/cliff1-sensing-v0", num_envs=2, vectorization_mode="sync", cost=0.5
+        "sensecost/cliff1-sensing-v0",
+        num_envs=2,
+        vectorization_mode="sync",
+        cost=0.5,
+        cost_mode="skip_reward",
     )
     try:
         assert envs.single_action_space == spaces.MultiDiscrete([4, 7])
@@ -334,7 +339,7 @@ def test_bookkeeping_of_a_macro_cut_short_by_truncation(mode):
 def test_a_macro_step_is_k_steps_of_the_inner_env():
     # on a stochastic map, with the same seed: same states, same rewards, same ends
     rng = np.random.default_rng(3)
-    wrapped = make("cliff1-stochastic", gamma=1.0)
+    wrapped = make("cliff1-stochastic", gamma=1.0, cost_mode="skip_reward")
     plain = gymnasium.make("sensecost/cliff1-stochastic-v0")
     try:
         for seed in range(5):
@@ -439,7 +444,8 @@ def test_the_kernels_greedy_skip_policy_scores_the_same_through_the_wrapper(mode
 
     if mode not in kernel_cost_modes():
         pytest.skip("make_params has no cost_mode option yet")
-    extra = {} if mode == "skip_reward" else {"cost_mode": mode}
+    # the literal reading's tables, the cost mode under test
+    extra = {"cost_mode": mode, "cost_in_q": False, "skip_bootstrap": "q"}
     p = make_params("skip", k_max=7, cost=0.01, tie_break="first", **extra)
     r = train_agent(load_env("cliff1"), p, episodes=3000, seed=0)
     final = r.final
