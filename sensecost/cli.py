@@ -1170,7 +1170,9 @@ def reproduce(
     files = sorted(folder.glob("*.yaml")) if folder else []
     if not files:
         raise fail(f"no spec files (*.yaml) in {experiments}/")
-    plans = [_plan(f, out, episodes, seeds) for f in files]
+    from sensecost.runner.outputs import fresh_results
+
+    quick = {k: v for k, v in (("episodes", episodes), ("seeds", seeds)) if v is not None}
     done = []
 
     def results_of(p):
@@ -1204,18 +1206,26 @@ def reproduce(
         )
         return outcome
 
-    for p in plans:
+    for f in files:
+        fresh = fresh_results(f, out, cache, overrides=quick)
+        if fresh is not None:  # up to date: found without planning the spec
+            done.append(Experiment(fresh.path, fresh))
+            console.print(f"{fresh.name}: up to date in {fresh.path}/", highlight=False)
+            continue
+        p = _plan(f, out, episodes, seeds)
         done.append(Experiment(p.out_dir, results_of(p)))
-    overrides = plans[0].overrides
+    overrides = quick
     from sensecost.analysis.claims import report_of
     from sensecost.analysis.readings import study
 
     for exp in done:
         report = report_of(exp.results)
         if report is not None and report.rank is not None:
-            quick = {k: v for k, v in overrides.items() if k in ("episodes", "seeds")}
-            study(exp.results, report, folder, results_of, overrides=quick)
-            console.print(f"{exp.results.name}: ranked study in {exp.folder}/", highlight=False)
+            written = study(exp.results, report, folder, results_of, overrides=quick)
+            state = "written" if written else "up to date"
+            console.print(
+                f"{exp.results.name}: ranked study {state} in {exp.folder}/", highlight=False
+            )
     command = (
         "sensecost reproduce"
         + (f" --episodes {episodes}" if episodes else "")

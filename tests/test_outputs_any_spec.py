@@ -83,7 +83,7 @@ def test_every_output_exists(ran):
         fig_h, fig_w = imread(folder / name).shape[:2]
         assert fig_h > 100 and fig_w > 100
     assert len(manifest["runs"]) == len(tasks) == 16
-    assert {r["status"] for r in manifest["runs"]} == {"stored"}
+    assert {r["status"] for r in manifest["runs"]} == {"computed"}  # in this invocation
 
 
 def test_every_figure_is_drawn_from_the_csv_beside_it(ran):

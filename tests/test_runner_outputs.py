@@ -29,8 +29,9 @@ EPISODE_COLUMNS = [
 ]
 
 
-@pytest.fixture
-def ran(tmp_path):
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory):
+    tmp_path = tmp_path_factory.mktemp("ran")
     spec = write_spec(tmp_path, SPEC)
     cache, out = tmp_path / "cache", tmp_path / "out"
     result = cli("run", spec, "-j", 1, "--cache", cache, "--out", out)
@@ -79,7 +80,7 @@ def test_manifest(ran):
             task.agent,
             task.seed_index,
         )
-        assert entry["key"] == task.key and entry["status"] == "stored"
+        assert entry["key"] == task.key and entry["status"] == "computed"
         assert isinstance(entry["wall_seconds"], float) and entry["wall_seconds"] > 0
 
 

@@ -14,6 +14,7 @@ from _frame_helpers import episodes, run, tasks_of
 from sensecost.analysis import summary as S
 from sensecost.analysis.frame import (
     eval_frame,
+    label_columns,
     published,
     read_csv,
     run_frame,
@@ -86,7 +87,7 @@ def test_run_frame_by_hand(hand):
 def test_summary_by_hand(hand):
     tasks, results = hand
     runs = run_frame(tasks, results)
-    evals = eval_frame(tasks, results, settings=False, metrics=("ext_return",))
+    evals = eval_frame(tasks, results, ["point", "env", "agent", "seed"], metrics=("ext_return",))
     out = S.summarise(runs, evals, S.limits_frame(tasks))
     assert len(out) == 1
     row = out.iloc[0]
@@ -190,3 +191,34 @@ def test_swept_columns_name_the_path_and_avoid_clashes():
     ours = frame[frame.agent == "ours"]
     np.testing.assert_array_equal(ours["agents.ours.k_max"], ours.k_max)
     np.testing.assert_array_equal(frame["point.gamma"], frame.gamma)
+
+
+def test_label_columns_are_the_ids_that_vary():
+    spec = {
+        **SPEC,
+        "envs": [{"name": "line", "map": ["S..G"]}, {"name": "wet", "map": ["S~.G"], "slip": 0.2}],
+        "sweep": {"agents.ours.k_max": [2, 3]},
+    }
+    frame = task_frame(tasks_of(spec))
+    labels = label_columns(frame)
+    assert labels[:6] == ["point", "agents.ours.k_max", "env", "slip", "agent", "seed"]
+    assert {"kind", "k_max", "skip_bootstrap"} <= set(labels)  # q and skip differ there
+    assert not {"gamma", "alpha", "max_steps", "env_id"} & set(labels)  # the same for all
+
+
+def test_curves_keep_whole_sweep_points_within_the_row_budget(monkeypatch):
+    from sensecost.analysis import curves
+
+    spec = {**SPEC, "sweep": {"agents.ours.k_max": [2, 3, 4]}}
+    tasks = tasks_of(spec)
+    results = {
+        t.key: run(episodes(np.ones(150)), episodes([1.0]), episodes([[1.0]])) for t in tasks
+    }
+    groups = curves.groups_of(tasks, results)
+    assert curves.published_groups(groups, results) == groups  # 6 groups x 8 curves fit
+    # a budget for two points' curves (2 points x 2 agents x 8 curves x MIN_POINTS rows)
+    monkeypatch.setattr(curves, "MAX_ROWS", 2 * 2 * 8 * curves.MIN_POINTS)
+    kept = curves.published_groups(groups, results)
+    assert sorted({k[0] for k in kept}) == ["k_max=2", "k_max=3"] and len(kept) == 4
+    frame = curves.curve_frame(tasks, results)
+    assert sorted(set(frame.point)) == ["k_max=2", "k_max=3"] and len(frame) <= curves.MAX_ROWS

@@ -159,7 +159,7 @@ def _sample(cum, u):
     return i
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _skip_value(p, Q, J, s):
     """What J's target bootstraps from at state ``s`` (``p.skip_bootstrap``).
 

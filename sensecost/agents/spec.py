@@ -43,7 +43,10 @@ FIELD_KINDS: dict[str, tuple[str, ...]] = {
     "intermediate_updates": ("q", "skip", "fixed"),
 }
 #: kind -> the values it fixes whatever the spec says (and may not be set).
-KIND_VALUES: dict[str, dict[str, Any]] = {"temporl": {"cost": 0.0, "skip_updates": "all"}}
+KIND_VALUES: dict[str, dict[str, Any]] = {
+    # TempoRL: no sensing cost, every sub-sequence updated, J bootstrapping from max_a Q
+    "temporl": {"cost": 0.0, "skip_updates": "all", "skip_bootstrap": "q"}
+}
 
 
 class EpsilonSpec(Strict):

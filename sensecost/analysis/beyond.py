@@ -25,7 +25,7 @@ import pandas as pd
 
 from sensecost.analysis import stats
 from sensecost.analysis.frame import GROUP
-from sensecost.analysis.summary import eval_matrix, mean_ci, put_ci
+from sensecost.analysis.summary import eval_matrices, mean_ci, put_ci
 
 #: Trailing window (evaluation points) that smooths the greedy curve before the
 #: half-maximum crossing of ``speed_table``.
@@ -147,9 +147,7 @@ def speed_table(
     nan3 = (np.nan, np.nan, np.nan)
     curves: dict[tuple, tuple[np.ndarray, np.ndarray, float]] = {}
     rows = []
-    for key, g in evals.groupby(GROUP, sort=False, observed=True):
-        key = tuple(key)
-        reward, episodes = eval_matrix(g)
+    for key, (reward, episodes) in eval_matrices(evals).items():
         row = dict(zip(GROUP, key, strict=True))
         row["n_seeds"] = reward.shape[0]
         limit = limits.get(key)

@@ -29,7 +29,8 @@ WINDOW = 100
 #: Metrics with a learning curve.
 CURVE_METRICS = ("ext_return", "decisions", "steps", "success")
 #: Points per curve, at most; fewer (down to ``MIN_POINTS``) when an experiment has so
-#: many groups that curves.csv would pass ``MAX_ROWS`` rows.
+#: many groups that curves.csv would pass ``MAX_ROWS`` rows; beyond that, the curves of
+#: the first sweep points only (``published_groups``).
 MAX_POINTS = 100
 MIN_POINTS = 10
 MAX_ROWS = 25_000
@@ -51,12 +52,34 @@ def groups_of(tasks: Sequence[RunTask], results: dict) -> dict[tuple, list[RunTa
     return out
 
 
+def _curves_of(key: tuple, members: list[RunTask], results: dict) -> int:
+    return len(CURVE_METRICS) * (1 + (len(results[members[0].key].eval_after) > 0))
+
+
+def published_groups(groups: dict, results: dict) -> dict:
+    """The groups whose curves are published: all of them when their curves fit
+    ``MAX_ROWS`` at ``MIN_POINTS`` points each, else whole sweep points in order while
+    they fit (at least the first point's)."""
+    total = sum(_curves_of(k, m, results) for k, m in groups.items())
+    if total * MIN_POINTS <= MAX_ROWS:
+        return groups
+    out, used = {}, 0
+    for point in dict.fromkeys(k[0] for k in groups):
+        members = {k: m for k, m in groups.items() if k[0] == point}
+        size = sum(_curves_of(k, m, results) for k, m in members.items())
+        if out and (used + size) * MIN_POINTS > MAX_ROWS:
+            break
+        out.update(members)
+        used += size
+    return out
+
+
 def curve_frame(
     tasks: Sequence[RunTask], results: dict, window: int = WINDOW, seed: int = 0
 ) -> pd.DataFrame:
     """The curves frame (module docstring) of the stored tasks, one curve per (group,
     source, metric); groups whose runs have no evaluation points have no "eval" rows."""
-    groups = groups_of(tasks, results)
+    groups = published_groups(groups_of(tasks, results), results)
     has_eval = {k: len(results[ts[0].key].eval_after) > 0 for k, ts in groups.items()}
     n_curves = len(CURVE_METRICS) * sum(1 + e for e in has_eval.values())
     n_points = points_per_curve(n_curves)

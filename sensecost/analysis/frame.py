@@ -245,16 +245,24 @@ def _concat(parts: list[np.ndarray], dtype) -> np.ndarray:
 FLOAT_FORMAT = "%.6g"
 
 
-def format_float(x: float) -> str:
-    """``FLOAT_FORMAT``, with a decimal point kept on whole numbers ("1.0", not "1"), so
-    that a float column reads back as floats."""
-    text = FLOAT_FORMAT % x
-    return text if any(c in text for c in ".eEnN") else f"{text}.0"
+def format_floats(values: np.ndarray) -> np.ndarray:
+    """Float cells as text: ``FLOAT_FORMAT``, a decimal point kept on whole numbers ("1.0",
+    not "1", so that a float column reads back as floats), "" for NaN (vectorised)."""
+    values = np.asarray(values, dtype=np.float64)
+    text = np.char.mod(FLOAT_FORMAT, values)
+    plain = (np.char.find(text, ".") < 0) & (np.char.find(text, "e") < 0)
+    plain &= np.isfinite(values)
+    text = np.where(plain, np.char.add(text, ".0"), text)
+    return np.where(np.isnan(values), "", text)
 
 
 def csv_text(frame: pd.DataFrame) -> str:
-    """A frame as the CSV text sensecost publishes."""
-    return frame.to_csv(index=False, float_format=format_float, lineterminator="\n")
+    """A frame as the CSV text sensecost publishes (floats by ``format_floats``)."""
+    out = frame.copy(deep=False)
+    for col in frame.columns:
+        if pd.api.types.is_float_dtype(frame[col]):
+            out[col] = format_floats(frame[col].to_numpy())
+    return out.to_csv(index=False, lineterminator="\n")
 
 
 def read_csv(source: str | Path) -> pd.DataFrame:

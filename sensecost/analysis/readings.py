@@ -406,6 +406,48 @@ def study_markdown(
     return "\n\n".join(out) + "\n"
 
 
+#: The last line of study.md records the digest of the study's inputs (``study_digest``).
+DIGEST_MARK = "<!-- study inputs: "
+#: Code that decides what the study writes (besides the analysis sources of the outputs).
+STUDY_SOURCES = ("analysis/readings.py", "analysis/claims.py", "analysis/thesis_claims.py")
+
+
+def study_digest(exp_results, spec_folder: Path, confirm, overrides: dict | None) -> str:
+    """A digest of everything the study reads: the screen's inputs (its manifest's
+    ``inputs_sha256``), the confirmation specs' bytes, the quick overrides, the thesis'
+    values and the study's code. Equal digests mean an equal study."""
+    import hashlib
+    import json
+
+    import sensecost
+    from sensecost.runner.outputs import analysis_version
+    from sensecost.version import source_digest
+
+    root = Path(sensecost.__file__).resolve().parent
+    h = hashlib.sha256()
+    h.update(str(exp_results.manifest.get("inputs_sha256")).encode())
+    h.update(analysis_version().encode())
+    h.update(json.dumps(overrides or {}, sort_keys=True).encode())
+    for name in confirm:
+        path = spec_folder / f"{name}.yaml"
+        h.update(path.read_bytes() if path.exists() else b"missing")
+    h.update((root / "data" / "thesis_values.csv").read_bytes())
+    for rel in STUDY_SOURCES:
+        h.update(source_digest((root / rel).read_text()).encode())
+    return h.hexdigest()[:16]
+
+
+def recorded_study_digest(folder: Path) -> str | None:
+    """The digest recorded in ``folder/study.md`` (None without one)."""
+    path = Path(folder) / "study.md"
+    if not path.exists():
+        return None
+    last = path.read_text().rstrip().splitlines()[-1:]
+    if last and last[0].startswith(DIGEST_MARK):
+        return last[0][len(DIGEST_MARK) :].removesuffix(" -->")
+    return None
+
+
 def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = None) -> dict:
     """Run the ranked study of one experiment and write its files into its folder:
     ``settings.csv`` (the ranking), ``facts.csv`` (each setting's facts), ``contrasts.csv``,
@@ -419,6 +461,11 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     from sensecost.runner.outputs import write_csv, write_if_changed
 
     folder = Path(exp_results.path)
+    digest = study_digest(exp_results, spec_folder, report.rank.confirm, overrides)
+    if recorded_study_digest(folder) == digest and all(
+        (folder / n).exists() for n in STUDY_FILES
+    ):
+        return {}
     paths = list(exp_results.manifest.get("sweep") or {})
     setting_frame = settings(exp_results)
     verdict_list = verdicts(exp_results, report)
@@ -507,8 +554,12 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     }
     for name, frame in frames.items():
         write_csv(folder / name, frame)
-    write_if_changed(folder / "study.md", md)
+    write_if_changed(folder / "study.md", md + f"\n{DIGEST_MARK}{digest} -->\n")
     return frames
+
+
+#: The files ``study`` writes into the experiment's folder.
+STUDY_FILES = ("settings.csv", "facts.csv", "contrasts.csv", "confirmed.csv", "study.md")
 
 
 def _tables_of(results) -> list[str]:

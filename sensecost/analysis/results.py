@@ -100,7 +100,9 @@ class Results:
     def missing(self) -> list[dict]:
         """The manifest's entries of runs that are not stored (point, env, agent, seed,
         key, status "missing" or "failed", error)."""
-        return [r for r in self.manifest["runs"] if r["status"] != "stored"]
+        from sensecost.runner.outputs import MISSING
+
+        return [r for r in self.manifest["runs"] if r["status"] in MISSING]
 
     # ------------------------------------------------------------------ per-episode data
 

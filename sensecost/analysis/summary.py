@@ -179,10 +179,48 @@ def learning_speed(
     return out
 
 
-def eval_matrix(evals: pd.DataFrame, metric: str = "ext_return") -> tuple[np.ndarray, np.ndarray]:
-    """(n_seeds, P) ``metric`` and (P,) episodes of one group's rows of the evals frame."""
-    table = evals.pivot_table(index="seed", columns="episode", values=metric, aggfunc="first")
-    return table.to_numpy(dtype=float), table.columns.to_numpy()
+def group_rows(frame: pd.DataFrame) -> dict[tuple, np.ndarray]:
+    """(point, env, agent) -> the row positions of that group, in order of appearance."""
+    codes = [pd.factorize(frame[c], sort=False)[0] for c in GROUP]
+    combined = codes[0].astype(np.int64)
+    for c in codes[1:]:
+        combined = combined * (int(c.max()) + 2 if len(c) else 1) + c
+    uniques, first, inverse = np.unique(combined, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rows = np.argsort(inverse, kind="stable")
+    bounds = np.cumsum(np.bincount(inverse, minlength=len(uniques)))
+    parts = np.split(rows, bounds[:-1])
+    columns = [frame[c].to_numpy() for c in GROUP]
+    out = {}
+    for g in order:
+        i = first[g]
+        out[tuple(str(col[i]) for col in columns)] = parts[g]
+    return out
+
+
+def eval_matrices(
+    evals: pd.DataFrame, metric: str = "ext_return"
+) -> dict[tuple, tuple[np.ndarray, np.ndarray]]:
+    """(point, env, agent) -> ((n_seeds, P) ``metric`` by seed and evaluation point,
+    (P,) episodes) of the evals frame (seeds in increasing order)."""
+    if evals is None or evals.empty:
+        return {}
+    seeds = evals["seed"].to_numpy()
+    episodes = evals["episode"].to_numpy()
+    values = evals[metric].to_numpy(dtype=float)
+    out = {}
+    for key, rows in group_rows(evals).items():
+        s, e, v = seeds[rows], episodes[rows], values[rows]
+        order = np.lexsort((e, s))
+        useeds, ueps = np.unique(s), np.unique(e)
+        if len(rows) == len(useeds) * len(ueps):
+            out[key] = (v[order].reshape(len(useeds), len(ueps)), ueps)
+        else:  # ragged (seeds evaluated at different points): NaN where a seed has none
+            table = pd.DataFrame({"seed": s, "episode": e, "v": v}).pivot_table(
+                index="seed", columns="episode", values="v", aggfunc="first"
+            )
+            out[key] = (table.to_numpy(dtype=float), table.columns.to_numpy())
+    return out
 
 
 # ----------------------------------------------------------------------------- summary
@@ -209,28 +247,23 @@ def summarise(
     if limits is not None:
         for row in limits.to_dict("records"):
             limit_rows[(row["point"], row["env"], row["agent"])] = row
-    eval_groups = (
-        {k: g for k, g in evals.groupby(GROUP, sort=False, observed=True)}
-        if evals is not None and not evals.empty
-        else {}
-    )
-    rows = []
-    for key, group in runs.groupby(GROUP, sort=False):
-        row = {c: group[c].iloc[0] for c in ids}
-        row["n_seeds"] = len(group)
-        means, lows, highs = mean_ci(group[list(SUMMARY_METRICS)].to_numpy(dtype=float), seed)
+    curves = eval_matrices(evals)
+    groups = group_rows(runs)
+    firsts = runs.iloc[[rows[0] for rows in groups.values()]][ids].to_dict("records")
+    metrics = runs[list(SUMMARY_METRICS)].to_numpy(dtype=float)
+    out = []
+    for (key, rows), row in zip(groups.items(), firsts, strict=True):
+        row["n_seeds"] = len(rows)
+        means, lows, highs = mean_ci(metrics[rows], seed)
         for m, triple in zip(SUMMARY_METRICS, zip(means, lows, highs, strict=True), strict=True):
             put_ci(row, m, tuple(float(v) for v in triple))
         limit = limit_rows.get(key, {})
         for c in LIMIT_COLUMNS:
             row[c] = limit.get(c)
-        if key in eval_groups:
-            per_seed, episodes = eval_matrix(eval_groups[key])
-        else:
-            per_seed, episodes = np.zeros((0, 0)), np.zeros(0)
+        per_seed, episodes = curves.get(key, (np.zeros((0, 0)), np.zeros(0)))
         row.update(learning_speed(per_seed, episodes, row["limit_return"], seed))
-        rows.append(row)
-    return pd.DataFrame(rows)
+        out.append(row)
+    return pd.DataFrame(out)
 
 
 # ----------------------------------------------------------------------------- text

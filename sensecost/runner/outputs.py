@@ -76,6 +76,8 @@ MAX_TRAJECTORY_SERIES = 16
 #: A figure is saved at ``figures.DPI``, or less for a figure so large that it would pass
 #: this many pixels.
 MAX_PIXELS = 4_000_000
+#: Manifest statuses of runs that are not stored.
+MISSING = ("missing", "failed", "not run")
 #: Formats of the per-episode files.
 TIDY_FORMATS = ("parquet", "csv")
 
@@ -271,11 +273,8 @@ def fresh_results(
     except Exception:
         return None
     recorded = {**overrides, **({"sweep": sweep} if sweep else {})}
-    try:
-        note = json.loads((out_dir / FRESH_NOTE).read_text())
-    except (OSError, ValueError):
-        return None
-    if note.get("quick_sha256") != quick_digest(spec_file, recorded):
+    note = read_note(out_dir)
+    if not note or note.get("quick_sha256") != quick_digest(spec_file, recorded):
         return None
     manifest = read_manifest(out_dir)
     if manifest is None or manifest.get("inputs_sha256") != note.get("inputs_sha256"):
@@ -283,10 +282,10 @@ def fresh_results(
     if manifest.get("spec_file") != str(spec_file):
         return None
     runs = manifest.get("runs", [])
-    if any(r["status"] != "stored" for r in runs):
+    if any(r["status"] in MISSING for r in runs):
         return None
-    if not all(store.is_stored(Path(cache), k) for k in {r["key"] for r in runs}):
-        return None
+    if note.get("cache_sha256") != cache_fingerprint({r["key"] for r in runs}, cache):
+        return None  # a run file is missing, or written since the outputs were made
     listed = manifest.get("outputs") or {}
     files = [*listed.get("tables", []), *listed.get("figures", {})]
     if tidy:
@@ -304,11 +303,46 @@ def fresh_results(
 FRESH_NOTE = ".fresh.json"
 
 
-def note_fresh(plan, digest: str) -> None:
-    """Record that ``plan.out_dir`` holds the outputs of inputs ``digest`` for this plan."""
-    note = {"quick_sha256": quick_digest(plan.spec_file, plan.overrides), "inputs_sha256": digest}
+def cache_fingerprint(keys, cache: Path) -> str | None:
+    """sha256 of the cache folder and of each run file's size and modification time (a
+    stat per key); None when one is not stored. A file written since (a recomputed or a
+    damaged run) changes it, so runs are verified again (loaded whole) before outputs
+    are trusted to be up to date."""
+    cache = Path(cache)
+    rows = [str(cache.resolve())]
+    for key in sorted(set(keys)):
+        try:
+            st = os.stat(store.path_for(cache, key))
+        except OSError:
+            return None
+        rows.append(f"{key} {st.st_size} {st.st_mtime_ns}")
+    return hashlib.sha256("\n".join(rows).encode()).hexdigest()
+
+
+def read_note(out_dir: Path) -> dict:
+    try:
+        return json.loads((Path(out_dir) / FRESH_NOTE).read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def note_fresh(plan, digest: str, cache: Path, stored: set[str]) -> None:
+    """Record that ``plan.out_dir`` holds the outputs of inputs ``digest`` for this plan,
+    made from the (verified) run files of ``stored`` as they are now."""
+    note = {
+        "quick_sha256": quick_digest(plan.spec_file, plan.overrides),
+        "inputs_sha256": digest,
+        "cache_sha256": cache_fingerprint(stored, cache),
+    }
     with contextlib.suppress(OSError):  # only an optimisation
         write_if_changed(plan.out_dir / FRESH_NOTE, json.dumps(note, sort_keys=True) + "\n")
+
+
+def runs_verified(plan, cache: Path, stored: set[str]) -> bool:
+    """Whether the run files of ``stored`` are the ones the outputs were last made (or
+    checked) from, by ``cache_fingerprint`` against the note."""
+    fingerprint = read_note(plan.out_dir).get("cache_sha256")
+    return fingerprint is not None and fingerprint == cache_fingerprint(stored, cache)
 
 
 def tidy_name(name: str, tidy_format: str) -> str:
@@ -380,28 +414,6 @@ def reference_agent(spec, runs: pd.DataFrame) -> str:
         return wanted
     kinds = dict(zip(runs.agent, runs.kind, strict=True))
     return next((a for a in agents if kinds[a] == "skip"), agents[0])
-
-
-def distinguishing_columns(summary: pd.DataFrame) -> list[str]:
-    """``kind`` and the swept-value and agent-settings columns whose values differ between
-    the summary's rows: what tells the curves, trajectories and visits of one group from
-    another's (the constant ones are in summary.csv and the manifest)."""
-    from sensecost.analysis.frame import ENV_COLUMNS, GROUP
-
-    from_id = [
-        c
-        for c in summary.columns
-        if c not in (*GROUP, *ENV_COLUMNS, "n_seeds") and not _is_metric(summary, c)
-    ]
-    varying = [c for c in from_id if summary[c].astype(str).nunique() > 1 and c != "kind"]
-    return ["kind", *varying] if "kind" in summary else varying
-
-
-def _is_metric(summary: pd.DataFrame, col: str) -> bool:
-    from sensecost.analysis.summary import LIMIT_COLUMNS, SUMMARY_METRICS
-
-    base = col.removesuffix("_ci_low").removesuffix("_ci_high")
-    return base in SUMMARY_METRICS or col in LIMIT_COLUMNS or col.startswith("episodes_to_")
 
 
 def with_labels(frame: pd.DataFrame, summary: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
@@ -648,7 +660,14 @@ def render(
     """
     from sensecost.analysis import beyond
     from sensecost.analysis.curves import curve_frame
-    from sensecost.analysis.frame import csv_text, eval_frame, read_csv, run_frame
+    from sensecost.analysis.frame import (
+        GROUP,
+        csv_text,
+        eval_frame,
+        label_columns,
+        read_csv,
+        run_frame,
+    )
     from sensecost.analysis.summary import limits_frame, markdown_table, summarise
 
     out = plan.out_dir
@@ -656,17 +675,18 @@ def render(
     tasks = plan.tasks
     out.mkdir(parents=True, exist_ok=True)
     runs = run_frame(tasks, results, metas)
+    labels = label_columns(runs)
     evals = (
-        eval_frame(tasks, results)
+        eval_frame(tasks, results, labels)
         if tidy
-        else eval_frame(tasks, results, settings=False, metrics=("ext_return",))
+        else eval_frame(tasks, results, [*GROUP, "seed"], metrics=("ext_return",))
     )
     summary = summarise(runs, evals, limits_frame(tasks), seed=seed)
     tables: dict[str, pd.DataFrame] = {"runs.csv": runs, "summary.csv": summary}
     figures: dict[str, dict] = {}
     texts: dict[str, str] = {}
     if not runs.empty:
-        labels = distinguishing_columns(summary)
+        labels = [c for c in labels if c != "seed"]
         tables["curves.csv"] = with_labels(curve_frame(tasks, results, seed=seed), summary, labels)
         report = _report(spec)
         costs = getattr(report, "obs_costs", None) or beyond.default_obs_costs(runs)
@@ -716,15 +736,18 @@ def render(
 
 
 def write_tidy_files(plan, results, tidy_format: str, evals=None) -> dict:
-    """episodes.<format> and evals.<format> of the stored runs; returns the manifest's
-    tidy record (format, files, the runs' digest)."""
-    from sensecost.analysis.frame import episode_frame, eval_frame
+    """episodes.<format> and evals.<format> of the stored runs, with the id columns of
+    ``frame.label_columns`` (join runs.csv on point, env, agent, seed for the rest);
+    returns the manifest's tidy record (format, files, the runs' digest)."""
+    from sensecost.analysis.frame import episode_frame, eval_frame, label_columns, task_frame
 
     tasks = plan.tasks
+    labels = label_columns(task_frame([t for t in tasks if t.key in results]))
     if evals is None:
-        evals = eval_frame(tasks, results)
+        evals = eval_frame(tasks, results, labels)
     record = {"format": tidy_format, "files": [], "runs_sha256": runs_digest(tasks, set(results))}
-    for name, frame in (("episodes", episode_frame(tasks, results)), ("evals", evals)):
+    episodes = episode_frame(tasks, results, labels)
+    for name, frame in (("episodes", episodes), ("evals", evals)):
         file = tidy_name(name, tidy_format)
         write_tidy(plan.out_dir / file, frame, tidy_format)
         record["files"].append(file)
@@ -753,10 +776,10 @@ def write_tidy(path: Path, frame: pd.DataFrame, tidy_format: str) -> None:
     try:
         if tidy_format == "parquet":
             frame.to_parquet(tmp, engine="pyarrow", compression="zstd", index=False)
-        else:
-            from sensecost.analysis.frame import csv_text
+        else:  # plain %.6g: millions of rows (the published tables keep "1.0")
+            from sensecost.analysis.frame import FLOAT_FORMAT
 
-            Path(tmp).write_text(csv_text(frame))
+            frame.to_csv(tmp, index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
@@ -830,17 +853,31 @@ def build_manifest(
     started: str | None,
     finished: str | None,
     interrupted: bool,
+    report=None,
 ) -> dict:
+    """The manifest (module docstring). Each run's ``status`` is what this invocation
+    did with it (``report``'s outcome: computed, cached, failed, recomputed-corrupt), or,
+    without a report, cached or missing: the manifest is written only when the outputs
+    are rebuilt, so a warm invocation, which rebuilds nothing, leaves it as it was."""
     points, tasks = plan.points, plan.tasks
+    outcomes = {o.task.key: o for o in report.outcomes} if report is not None else {}
     base = points[0].spec
     commits: dict[str, int] = {}
     for key in {t.key for t in tasks if t.key in stored}:
         commit = metas.get(key, {}).get("commit") or "unknown"
         commits[commit] = commits.get(commit, 0) + 1
 
+    def status_of(t: RunTask) -> str:
+        if t.key in outcomes and (outcomes[t.key].status != "cached" or t.key in stored):
+            return outcomes[t.key].status
+        if t.key in stored:
+            return "cached"
+        return "failed" if t.key in errors else "missing"
+
+    statuses = {t.key: status_of(t) for t in tasks}
+
     def entry(t: RunTask) -> dict:
         meta = metas.get(t.key, {})
-        status = "stored" if t.key in stored else ("failed" if t.key in errors else "missing")
         wall = meta.get("wall_seconds")
         kernel = meta.get("kernel_seconds")
         return {
@@ -849,7 +886,7 @@ def build_manifest(
             "agent": t.agent,
             "seed": t.seed_index,
             "key": t.key,
-            "status": status,
+            "status": statuses[t.key],
             "commit": meta.get("commit"),
             "dirty": meta.get("dirty"),
             "wall_seconds": round(wall, 4) if wall is not None else None,
@@ -883,7 +920,10 @@ def build_manifest(
             "runs": len(tasks),
             "stored": sum(t.key in stored for t in tasks),
             "missing": sum(t.key not in stored for t in tasks),
-            "failed": sum(t.key in errors and t.key not in stored for t in tasks),
+            "computed": sum(statuses[t.key] in ("computed", "recomputed-corrupt") for t in tasks),
+            "cached": sum(statuses[t.key] == "cached" for t in tasks),
+            "failed": sum(statuses[t.key] == "failed" for t in tasks),
+            "corrupt_recomputed": len(report.corrupt) if report is not None else 0,
         },
         "interrupted": interrupted,
         "inputs_sha256": digest,
@@ -920,8 +960,26 @@ def experiment_outputs(
     stored = stored_keys(plan.tasks, cache, results)
     check = {"stored": stored, "errors": errors}
     if up_to_date(plan, cache, tidy=tidy, tidy_format=tidy_format, **check):
-        note_fresh(plan, read_manifest(plan.out_dir)["inputs_sha256"])
-        return Results(plan.out_dir, cache=cache, tasks=plan.tasks, results=results)
+        old = read_manifest(plan.out_dir)
+        if runs_verified(plan, cache, stored):
+            return Results(plan.out_dir, cache=cache, tasks=plan.tasks, results=results)
+        # the run files changed since the outputs were made (or were never checked here):
+        # read them whole once; up to date if every one still reads back
+        results, metas, corrupt = _load_stored(plan.tasks, cache, results)
+        if not corrupt:
+            computed = report is not None and any(
+                o.status in ("computed", "recomputed-corrupt") for o in report.outcomes
+            )
+            if computed:  # the same numbers, newly computed: the manifest's provenance
+                manifest = build_manifest(
+                    plan, cache, stored=stored, metas=metas, errors=errors,
+                    digest=old["inputs_sha256"], outputs=old["outputs"],
+                    tidy_record=old.get("tidy"), started=started, finished=finished,
+                    interrupted=False, report=report,
+                )  # fmt: skip
+                write_if_changed(plan.out_dir / "manifest.json", manifest_text(manifest))
+            note_fresh(plan, old["inputs_sha256"], cache, stored)
+            return Results(plan.out_dir, cache=cache, tasks=plan.tasks, results=results)
     if tidy and up_to_date(plan, cache, **check):  # only the per-episode files are due
         results, _, corrupt = _load_stored(plan.tasks, cache, results)
         if {k for k in stored if k in results} == stored:
@@ -953,10 +1011,11 @@ def experiment_outputs(
         started=started,
         finished=finished,
         interrupted=bool(report is not None and report.interrupted),
+        report=report,
     )
     write_if_changed(plan.out_dir / "manifest.json", manifest_text(manifest))
     if not errors:
-        note_fresh(plan, digest)
+        note_fresh(plan, digest, cache, stored)
     out = Results(plan.out_dir, cache=cache, tasks=plan.tasks, results=results, frames=frames)
     out.corrupt = corrupt
     return out
@@ -981,6 +1040,7 @@ def write_interrupted_manifest(plan, cache: Path, report, started: str, finished
         started=started,
         finished=finished,
         interrupted=True,
+        report=report,
     )
     write_if_changed(plan.out_dir / "manifest.json", manifest_text(manifest))
 

@@ -199,7 +199,8 @@ def run_plan(
     (``outputs.experiment_outputs``; also when interrupted: then the manifest only, so
     that Ctrl-C returns at once; a rerun writes the rest).
 
-    When every run is stored and the outputs are up to date with them, nothing is
+    When every run is stored, unchanged since the outputs were made from it
+    (``outputs.runs_verified``) and the outputs are up to date with them, nothing is
     loaded, computed or written.
 
     Raises:
@@ -213,7 +214,10 @@ def run_plan(
     started = now()
     stored = outputs.stored_keys(p.tasks, cache)
     fresh = not force and len(stored) == len({t.key for t in p.tasks})
-    if fresh and outputs.up_to_date(p, cache, tidy=tidy, tidy_format=tidy_format, stored=stored):
+    fresh = fresh and outputs.up_to_date(
+        p, cache, tidy=tidy, tidy_format=tidy_format, stored=stored
+    )
+    if fresh and outputs.runs_verified(p, cache, stored):
         from sensecost.analysis.results import Results
 
         return SessionResult(p, _all_cached(p, on_progress), Results(p.out_dir, cache=cache))
