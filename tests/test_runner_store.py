@@ -51,18 +51,21 @@ def done(tmp_path):
 
 def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     spec, cache, out, first, first_result = done
-    csvs = {n: (out / "tiny" / f"{n}.csv").read_bytes() for n in ("runs", "evals", "final")}
+    folder = out / "tiny"
+    published = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    assert {"runs.csv", "summary.csv", "curves.csv", "manifest.json"} <= set(published)
+    mtimes = {p.name: p.stat().st_mtime_ns for p in folder.iterdir() if p.is_file()}
     files = inodes(cache)
     first_table = [ln for ln in first_result.stdout.splitlines() if "cached" not in ln]
 
     result = run(spec, cache, out)
     assert "runs: 8 (8 cached, 0 to compute)" in result.output
     assert "0 computed, 8 cached, 0 failed" in result.output
-    assert set(statuses(out).values()) == {"cached"}
-    assert inodes(cache) == files  # no file rewritten
+    assert inodes(cache) == files  # no cache file rewritten
     assert_same_runs(snapshot(cache), first)
-    for name, data in csvs.items():
-        assert (out / "tiny" / f"{name}.csv").read_bytes() == data
+    # the outputs were up to date: not one published file was rewritten
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == published
+    assert {p.name: p.stat().st_mtime_ns for p in folder.iterdir() if p.is_file()} == mtimes
     table = [ln for ln in result.stdout.splitlines() if "cached" not in ln]
     assert table == first_table
     assert any("cliff1" in ln and "ours" in ln for ln in table)
