@@ -6,6 +6,8 @@ instead of after hours or gigabytes. They are generous: the thesis' whole chapte
 small fraction of each.
 """
 
+#: Largest repetition count (k_max of the skip agents, k of fixed skipping).
+MAX_K = 100
 #: Training episodes per run: a run keeps six per-episode metrics (33 bytes an episode).
 MAX_EPISODES = 1_000_000
 #: Seeds per spec (a count, or the length of an explicit list); seed indices are below

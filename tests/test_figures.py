@@ -20,7 +20,8 @@ def assert_png(fig, path) -> None:
     assert isinstance(fig, Figure)
     fig.savefig(path)
     width, height = fig.get_size_inches() * fig.dpi
-    assert imread(path).shape[:2] == (round(height), round(width))
+    rows, cols = imread(path).shape[:2]  # whole pixels: within one of the exact size
+    assert abs(rows - height) <= 1 and abs(cols - width) <= 1
 
 
 def curves_frame(points=("",), agents=(("q", "q"), ("ours", "skip")), envs=("a", "b")):

@@ -303,3 +303,12 @@ def test_the_study_ranks_confirms_and_reports(tmp_path):
     assert again.exit_code == 0, again.output
     after = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
     assert after == before
+
+
+def test_the_contrast_table_lists_every_factor_by_spread():
+    summary, frame = _grid()
+    c = readings.contrasts(summary, frame, "zz", "ours", "success", ["cost_mode", "alpha"])
+    table = readings.contrast_markdown(c).splitlines()
+    assert table[2].startswith("| cost_mode | 0.80 |")
+    assert "observation_cost: 0.85 (0.80)" in table[2]
+    assert table[3].startswith("| alpha | 0.10 |")

@@ -68,7 +68,8 @@ def test_manifest(ran):
     for entry in manifest["runs"]:
         if entry["commit"] is not None:
             assert re.fullmatch(r"[0-9a-f]{40}", entry["commit"])
-            assert isinstance(entry["dirty"], bool)
+            assert entry.get("dirty", False) in (False, True)
+        assert "error" not in entry  # only failed runs carry one
     assert isinstance(manifest["command"], list) and manifest["command"]
     started = datetime.fromisoformat(manifest["started"])
     finished = datetime.fromisoformat(manifest["finished"])

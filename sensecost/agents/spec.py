@@ -17,10 +17,10 @@ from typing import Any, Literal
 from pydantic import Field, model_validator
 
 from sensecost.agents.params import KernelParams, params_of
+from sensecost import limits
 from sensecost.models import Probability, Strict
 
-#: Largest repetition count (k_max, k) a spec may ask for.
-MAX_K = 100
+MAX_K = limits.MAX_K
 #: The thesis' discount factor (section 4.1.3: "We use gamma = 1 for all our experiments").
 DEFAULT_GAMMA = 1.0
 #: The learning rate; the thesis gives none.

@@ -27,13 +27,13 @@ from sensecost.runner.matrix import RunTask
 #: Trailing window (training episodes) of the "train" curves.
 WINDOW = 100
 #: Metrics with a learning curve.
-CURVE_METRICS = ("ext_return", "decisions", "steps", "success")
+CURVE_METRICS = ("ext_return", "decisions", "steps")
 #: Points per curve, at most; fewer (down to ``MIN_POINTS``) when an experiment has so
 #: many groups that curves.csv would pass ``MAX_ROWS`` rows; beyond that, the curves of
 #: the first sweep points only (``published_groups``).
-MAX_POINTS = 100
-MIN_POINTS = 10
-MAX_ROWS = 25_000
+MAX_POINTS = 50
+MIN_POINTS = 5
+MAX_ROWS = 8_000
 
 
 def points_per_curve(n_curves: int) -> int:
@@ -59,19 +59,29 @@ def _curves_of(key: tuple, members: list[RunTask], results: dict) -> int:
 def published_groups(groups: dict, results: dict) -> dict:
     """The groups whose curves are published: all of them when their curves fit
     ``MAX_ROWS`` at ``MIN_POINTS`` points each, else whole sweep points in order while
-    they fit (at least the first point's)."""
+    they fit; and when even one point's curves do not fit (many envs), that point's
+    groups of whole envs, in order, while they fit (at least the first env's)."""
     total = sum(_curves_of(k, m, results) for k, m in groups.items())
     if total * MIN_POINTS <= MAX_ROWS:
         return groups
-    out, used = {}, 0
-    for point in dict.fromkeys(k[0] for k in groups):
-        members = {k: m for k, m in groups.items() if k[0] == point}
-        size = sum(_curves_of(k, m, results) for k, m in members.items())
-        if out and (used + size) * MIN_POINTS > MAX_ROWS:
-            break
-        out.update(members)
-        used += size
-    return out
+
+    def fill(units):
+        out, used = {}, 0
+        for members in units:
+            size = sum(_curves_of(k, m, results) for k, m in members.items())
+            if out and (used + size) * MIN_POINTS > MAX_ROWS:
+                break
+            out.update(members)
+            used += size
+        return out
+
+    points = list(dict.fromkeys(k[0] for k in groups))
+    chosen = fill({k: m for k, m in groups.items() if k[0] == p} for p in points)
+    if len(chosen) < len([k for k in groups if k[0] == points[0]]) or len(points) == 1:
+        first = {k: m for k, m in groups.items() if k[0] == points[0]}
+        envs = list(dict.fromkeys(k[1] for k in first))
+        chosen = fill({k: m for k, m in first.items() if k[1] == e} for e in envs)
+    return chosen
 
 
 def curve_frame(

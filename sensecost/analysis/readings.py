@@ -197,6 +197,22 @@ def strongest_factor(frame: pd.DataFrame) -> dict | None:
     }
 
 
+def contrast_markdown(frame: pd.DataFrame) -> str:
+    """Every factor of a contrast frame as one row: the mean at each level and, in
+    brackets, the paired difference to the first level with every other factor fixed."""
+    lines = ["| factor | spread | levels: mean (paired difference to the first level) |"]
+    lines.append("|---|---|---|")
+    order = frame.groupby("factor", sort=False)["spread"].first().sort_values(ascending=False)
+    for factor in order.index:
+        sub = frame[frame["factor"] == factor]
+        cells = "; ".join(
+            f"{r['level']}: {fmt(r['mean'], 2)} ({fmt(r['paired'], 2)})"
+            for r in sub.to_dict("records")
+        )
+        lines.append(f"| {factor} | {fmt(order[factor], 2)} | {cells} |")
+    return "\n".join(lines)
+
+
 def explain_contrast(frame: pd.DataFrame, what: str) -> str:
     """One sentence naming the factor that moves ``what`` most, with its measured
     levels, and the runner-up: built from ``strongest_factor``."""
@@ -342,7 +358,7 @@ def study_markdown(
     n_facts: int,
     literal: str | None,
     confirmed: list[dict],
-    contrast_sentences: list[str],
+    contrast_sentences: list[tuple[str, str]],
     unreproduced: list[str],
     tables: dict[str, dict[str, str]],
 ) -> str:
@@ -396,8 +412,13 @@ def study_markdown(
             out.append(f"**Table {table} under {title}**")
             out.append(md)
     if contrast_sentences:
-        out.append("**What moves the numbers** (measured contrasts over the settings):")
-        out.append("\n".join(f"- {s}" for s in contrast_sentences))
+        out.append(
+            "**What moves the numbers** (measured contrasts over the settings of the screen; "
+            "each factor's spread is the range of its level means):"
+        )
+        for sentence, table in contrast_sentences:
+            out.append(f"- {sentence}")
+            out.append(table)
     if unreproduced:
         out.append(
             "**What no setting reproduces** (facts that fail in some ranked setting and hold "
@@ -462,9 +483,7 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
 
     folder = Path(exp_results.path)
     digest = study_digest(exp_results, spec_folder, report.rank.confirm, overrides)
-    if recorded_study_digest(folder) == digest and all(
-        (folder / n).exists() for n in STUDY_FILES
-    ):
+    if recorded_study_digest(folder) == digest and all((folder / n).exists() for n in STUDY_FILES):
         return {}
     paths = list(exp_results.manifest.get("sweep") or {})
     setting_frame = settings(exp_results)
@@ -497,7 +516,7 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
             p = dataclasses.replace(p, out_dir=folder / tag / p.points[0].spec.name)
             res = run(p)
             for v in evaluate_report(res):
-                found.append(v)
+                found.append((p.points[0].spec.name, v))
                 conf_rows.append(
                     {
                         "setting": setting,
@@ -518,17 +537,18 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
                         else ("the reading that explains the thesis best (rank 1)")
                     )
                     tables.setdefault(title, {})[t] = thesis_table_markdown(evaluate_report(res), t)
-        named = [v for v in found if not v.id.startswith("table-")]
-        cells = [v for v in found if v.id.startswith("table-") and v.id.count("/") == 4]
+        named = [(e, v) for e, v in found if not v.id.startswith("table-")]
+        named_verdicts = [v for _, v in named]
+        cells = [v for _, v in found if v.id.startswith("table-") and v.id.count("/") == 4]
         confirmed.append(
             {
                 "name": name,
                 "seeds": _seeds_of(specs, overrides),
-                "holds": sum(v.verdict is True for v in cells + named),
-                "fails": sum(v.verdict is False for v in cells + named),
-                "undecided": sum(v.verdict is None for v in cells + named),
-                "claims_hold": [v.id for v in named if v.verdict is True],
-                "claims_fail": [v.id for v in named if v.verdict is False],
+                "holds": sum(v.verdict is True for v in cells + named_verdicts),
+                "fails": sum(v.verdict is False for v in cells + named_verdicts),
+                "undecided": sum(v.verdict is None for v in cells + named_verdicts),
+                "claims_hold": _by_claim(named, True),
+                "claims_fail": _by_claim(named, False),
             }
         )
     from sensecost.runner.load import _short_names
@@ -541,7 +561,12 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
         if not c.empty:
             c["factor"] = c["factor"].map(short)
         contrast_frames.append(c)
-        sentences.append(explain_contrast(c, f"On {env}, the final {metric} of {agent}"))
+        sentences.append(
+            (
+                explain_contrast(c, f"On {env}, the final {metric} of {agent}"),
+                contrast_markdown(c) if not c.empty else "",
+            )
+        )
     unreproduced = never_reproduced(verdict_list, kept)
     md = study_markdown(
         ranking, paths, screen_seeds, n_facts, literal, confirmed, sentences, unreproduced, tables
@@ -560,6 +585,17 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
 
 #: The files ``study`` writes into the experiment's folder.
 STUDY_FILES = ("settings.csv", "facts.csv", "contrasts.csv", "confirmed.csv", "study.md")
+#: Those results/README.md links (facts.csv, one row per setting and fact, is rebuilt).
+PUBLISHED = ("study.md", "settings.csv", "contrasts.csv", "confirmed.csv")
+
+
+def _by_claim(named, verdict) -> list[str]:
+    """``claim (experiment, ...)`` for the claims with this verdict, in order."""
+    where: dict[str, list[str]] = {}
+    for experiment, v in named:
+        if v.verdict is verdict:
+            where.setdefault(v.id, []).append(experiment)
+    return [f"{i} ({', '.join(e)})" for i, e in where.items()]
 
 
 def _tables_of(results) -> list[str]:

@@ -460,6 +460,8 @@ def _figures(exp: Experiment) -> list[str]:
 
 def section(exp: Experiment, root: Path) -> dict:
     """The template's context for one experiment."""
+    from sensecost.analysis.readings import PUBLISHED
+
     r = exp.results
     manifest = r.manifest
     spec = manifest["spec"]
@@ -497,9 +499,13 @@ def section(exp: Experiment, root: Path) -> dict:
         "protocol": protocol(manifest),
         "agents": agents,
         "defaults": defaults,
-        "table_md": table_text,
-        "table_link": f"{folder}/table.md" if has_table else None,
-        "figures": [(Path(n).stem.replace("_", " "), f"{folder}/{n}") for n in _figures(exp)],
+        # a ranked study publishes the study (its per-point tables and figures, of
+        # hundreds of points, are rebuilt by make figures and not committed)
+        "table_md": None if ranked else table_text,
+        "table_link": f"{folder}/table.md" if has_table and not ranked else None,
+        "figures": []
+        if ranked
+        else [(Path(n).stem.replace("_", " "), f"{folder}/{n}") for n in _figures(exp)],
         "thesis_tables": thesis_tables,
         "distance": thesis_distance_markdown(verdicts, report.tables)
         if report and report.tables and multi and not ranked
@@ -511,7 +517,11 @@ def section(exp: Experiment, root: Path) -> dict:
         "point_claims": _claim_items(per_point)
         if multi and len(points) <= MAX_DETAILED_POINTS and not ranked
         else [],
-        "files": [(p.name, f"{folder}/{p.name}") for p in _input_files(exp.folder)],
+        "files": [
+            (p.name, f"{folder}/{p.name}")
+            for p in _input_files(exp.folder)
+            if not ranked or p.name in PUBLISHED
+        ],
     }
 
 

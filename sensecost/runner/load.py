@@ -332,6 +332,27 @@ def _validate(data: dict, source: str, node, line_for=None) -> Spec:
         raise SpecError(f"{source}: the spec is nested too deeply") from None
 
 
+def _check_grid_size(base: Spec, source: str) -> None:
+    """The runs of every point together within the limits, checked before any point is
+    built (each point is validated, so a huge grid would take long to reject)."""
+    from sensecost import limits
+
+    n_points = len(base.variants or {}) or 1
+    for values in (base.sweep or {}).values():
+        n_points *= len(values)
+    runs = n_points * len(base.envs) * len(base.agents) * len(base.seed_indices)
+    if runs > limits.MAX_RUNS:
+        raise SpecError(
+            f"{source}: {n_points:,} points of {runs // n_points:,} runs each make {runs:,} "
+            f"runs; the limit is {limits.MAX_RUNS:,} (docs/limits.md)"
+        )
+    if runs * base.episodes > limits.MAX_TOTAL_EPISODES:
+        raise SpecError(
+            f"{source}: {runs:,} runs of {base.episodes:,} episodes; the limit is "
+            f"{limits.MAX_TOTAL_EPISODES:,} training episodes per spec (docs/limits.md)"
+        )
+
+
 def load_spec(
     path: str | Path,
     *,
@@ -388,13 +409,15 @@ def load_spec_data(
             raise SpecError(f"{source}: the spec has variants; a sweep cannot be added to it")
         data["sweep"] = {**(spec_sweep or {}), **sweep}
     base = _validate(data, source, node)
+    _check_grid_size(base, source)
     if base.variants:
         points = []
         for label, values in base.variants.items():
             point = copy.deepcopy(data)  # keeps 'variants', like a sweep point its grid
             where = f"{source} (variant {label})"
             for p, v in values.items():
-                set_path(point, p, v, where)
+                line = _line_of(node, ("variants", label, p)) if node is not None else None
+                set_path(point, p, v, f"{where}, line {line}" if line else where)
 
             def line_for(loc, label=label):
                 return _line_of(node, ("variants", label)) if node is not None else None
@@ -411,7 +434,8 @@ def load_spec_data(
         # The point keeps its 'sweep' grid: Plan.has_sweep and the manifest read it there.
         point = copy.deepcopy(data)
         for p, v in values.items():
-            set_path(point, p, v, source)
+            line = _line_of(node, ("sweep", p)) if node is not None else None
+            set_path(point, p, v, f"{source}, line {line}" if line else source)
 
         def line_for(loc, paths=paths):
             for p in paths:

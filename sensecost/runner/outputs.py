@@ -62,7 +62,18 @@ ANALYSIS_SOURCES = (
 )
 #: Modules that turn a spec file into its tasks beyond what ``KERNEL_VERSION`` covers
 #: (sweep expansion and labels, YAML reading, output folders): part of ``quick_digest``.
-PLAN_SOURCES = ("runner/load.py", "runner/matrix.py", "runner/session.py", "runner/yamlio.py")
+PLAN_SOURCES = (
+    "runner/load.py",
+    "runner/matrix.py",
+    "runner/session.py",
+    "runner/yamlio.py",
+    # the config models: their defaults and normalisation decide the resolved runs
+    "agents/spec.py",
+    "envs/spec.py",
+    "runner/spec.py",
+    "models.py",
+    "limits.py",
+)
 #: The per-env figures (final metrics, learning curves, sweeps, trajectories) are drawn
 #: for at most this many envs (beyond, the aggregates across envs say more).
 MAX_PANEL_ENVS = 12
@@ -221,8 +232,8 @@ def inputs_digest(points, tasks: Sequence[RunTask], stored: set[str], errors: di
 
 def quick_digest(spec_file: Path, overrides: dict) -> str:
     """sha256 of what decides a plan before it is validated: the spec file's bytes, the
-    overrides (and command-line sweep axes), ``KERNEL_VERSION`` (the spec, env and agent
-    models), the code of ``PLAN_SOURCES``, ``analysis_version`` and the versions of
+    overrides (and command-line sweep axes), ``KERNEL_VERSION``, the code of
+    ``PLAN_SOURCES`` (including the spec, env and agent models), ``analysis_version`` and the versions of
     sensecost and gymnasium (whose envs' P tables the runs use). Equal digests mean equal
     plans, so ``fresh_results`` can skip validation and planning."""
     import gymnasium
@@ -877,10 +888,12 @@ def build_manifest(
     statuses = {t.key: status_of(t) for t in tasks}
 
     def entry(t: RunTask) -> dict:
+        """One run's line: its ids, key, status, the commit that computed it (``dirty``
+        only when its result-deciding code differed from the commit) and its wall time;
+        an ``error`` only for a failed run."""
         meta = metas.get(t.key, {})
         wall = meta.get("wall_seconds")
-        kernel = meta.get("kernel_seconds")
-        return {
+        out = {
             "point": t.point,
             "env": t.env,
             "agent": t.agent,
@@ -888,11 +901,13 @@ def build_manifest(
             "key": t.key,
             "status": statuses[t.key],
             "commit": meta.get("commit"),
-            "dirty": meta.get("dirty"),
             "wall_seconds": round(wall, 4) if wall is not None else None,
-            "kernel_seconds": round(kernel, 4) if kernel is not None else None,
-            "error": errors.get(t.key, ""),
         }
+        if meta.get("dirty"):
+            out["dirty"] = True
+        if errors.get(t.key):
+            out["error"] = errors[t.key]
+        return out
 
     return {
         "experiment": base.name,

@@ -1,10 +1,15 @@
-"""The result store: one compressed ``.npz`` per run, content-addressed by its cache key.
+"""The result store: one file per run, content-addressed by its cache key.
 
-Files live at ``<cache>/<key[:2]>/<key>.npz``. A run is written to a temporary file in the
-same folder and moved into place with ``os.replace``, so a reader sees either nothing or
-a whole file, and two processes writing the same run cannot corrupt it. A file that
-cannot be read back whole (truncated, bit-flipped, wrong key) is reported as corrupt and
-recomputed, never trusted.
+A run's file is a zip archive of its arrays (``RunResult.to_arrays``) and its meta, one
+member per array: ``<name>.npy.zst``, the array's ``.npy`` bytes compressed by Zstandard
+with a content checksum, stored in the zip uncompressed (the zip's own CRC-32 covers the
+stored bytes too). Files written before that hold deflated ``<name>.npy`` members and
+are still read. Files live at ``<cache>/<key[:2]>/<key>.npz``.
+
+A run is written to a temporary file in the same folder and moved into place with
+``os.replace``, so a reader sees either nothing or a whole file, and two processes
+writing the same run cannot corrupt it. A file that cannot be read back whole (truncated,
+bit-flipped, wrong key) is reported as corrupt and recomputed, never trusted.
 """
 
 from __future__ import annotations
@@ -67,9 +72,24 @@ def code_commit() -> dict:
     return {"commit": commit or None, "dirty": bool(status.strip())}
 
 
-#: zlib level of the stored arrays: level 1 takes 3 ms a run of 10,000 episodes where the
-#: default 6 takes 14 ms, for files 20% larger (49 KB against 41 KB).
+#: Zstandard level of the stored arrays: a run of 10,000 episodes encodes in about 1.6 ms
+#: (zlib at level 1: 3.4 ms, at its default 6: 14 ms) into about 59 KB.
 COMPRESS_LEVEL = 1
+#: Suffix of a compressed member; the arrays' names are the members' without it.
+MEMBER = ".npy.zst"
+_OLD_MEMBER = ".npy"
+#: Members every run file has (``entry_state``).
+_REQUIRED = ("meta", "tables.q", "train.steps")
+
+
+@lru_cache(maxsize=1)
+def _zstd():
+    import zstandard
+
+    return (
+        zstandard.ZstdCompressor(level=COMPRESS_LEVEL, write_checksum=True),
+        zstandard.ZstdDecompressor(),
+    )
 
 
 def encode_run(key: str, result: RunResult, meta: dict) -> bytes:
@@ -82,13 +102,13 @@ def encode_run(key: str, result: RunResult, meta: dict) -> bytes:
     arrays = result.to_arrays()
     meta = {**code_commit(), **meta, "key": key, "kernel_seconds": result.kernel_seconds}
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    compressor, _ = _zstd()
     buffer = io.BytesIO()
-    with zipfile.ZipFile(
-        buffer, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=COMPRESS_LEVEL
-    ) as archive:
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_STORED) as archive:
         for name, array in arrays.items():
-            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.asanyarray(array), allow_pickle=False)
+            raw = io.BytesIO()
+            np.lib.format.write_array(raw, np.asanyarray(array), allow_pickle=False)
+            archive.writestr(f"{name}{MEMBER}", compressor.compress(raw.getvalue()))
     return buffer.getvalue()
 
 
@@ -172,22 +192,32 @@ def entry_state(cache: Path, key: str) -> str:
         return "missing"
     except (OSError, zipfile.BadZipFile, ValueError, EOFError):
         return "corrupt"
-    return "stored" if {"meta.npy", "tables.q.npy", "train.steps.npy"} <= names else "corrupt"
+    for suffix in (MEMBER, _OLD_MEMBER):
+        if {f"{n}{suffix}" for n in _REQUIRED} <= names:
+            return "stored"
+    return "corrupt"
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` file, each member read whole (so its CRC-32 is checked)
     and its ``.npy`` bytes used exactly (a damaged header that asks for fewer or more
     elements than the member holds is an error, not a silently shorter array)."""
+    _, decompressor = _zstd()
     arrays = {}
     with zipfile.ZipFile(path) as archive:
         for info in archive.infolist():
             raw = archive.read(info)  # raises BadZipFile on a CRC mismatch
+            name = info.filename
+            if name.endswith(MEMBER):
+                raw = decompressor.decompress(raw)  # checks the frame's checksum
+                name = name.removesuffix(MEMBER)
+            else:
+                name = name.removesuffix(_OLD_MEMBER)
             member = io.BytesIO(raw)
             array = np.lib.format.read_array(member, allow_pickle=False)
             if member.tell() != len(raw):
                 raise ValueError(f"{info.filename}: {len(raw) - member.tell()} bytes left over")
-            arrays[info.filename.removesuffix(".npy")] = array
+            arrays[name] = array
     return arrays
 
 
@@ -219,8 +249,14 @@ def load_meta(cache: Path, key: str) -> dict:
     """The meta of a stored run alone (its arrays are not read); ``{}`` when the run is
     not stored or its meta cannot be read (``load_run`` decides whether it is corrupt)."""
     try:
-        with open(path_for(cache, key), "rb") as fh, np.load(fh, allow_pickle=False) as data:
-            return json.loads(str(data["meta"]))
+        with zipfile.ZipFile(path_for(cache, key)) as archive:
+            names = set(archive.namelist())
+            if f"meta{MEMBER}" in names:
+                raw = _zstd()[1].decompress(archive.read(f"meta{MEMBER}"))
+            else:
+                raw = archive.read(f"meta{_OLD_MEMBER}")
+        meta = np.lib.format.read_array(io.BytesIO(raw), allow_pickle=False)
+        return json.loads(str(meta))
     except Exception:
         return {}
 
