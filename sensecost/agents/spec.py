@@ -16,8 +16,8 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from sensecost.agents.params import KernelParams, params_of
 from sensecost import limits
+from sensecost.agents.params import KernelParams, params_of
 from sensecost.models import Probability, Strict
 
 MAX_K = limits.MAX_K

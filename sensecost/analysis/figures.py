@@ -31,7 +31,7 @@ from matplotlib.patches import FancyArrowPatch, Rectangle
 
 from sensecost.envs.actions import ACTION_DELTAS
 
-DPI = 80
+DPI = 100
 
 # Okabe & Ito (2008), "Color Universal Design": distinguishable with every common form of
 # colour blindness. The thesis draws Q orange and its own agent green.

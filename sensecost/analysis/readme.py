@@ -546,9 +546,7 @@ def _commits(experiments: Sequence[Experiment]) -> list[tuple[str, int]]:
     for e in experiments:
         runs = getattr(e.results, "runs", None)
         if runs is not None and "commit" in runs:
-            counts.update(
-                c[:12] if isinstance(c, str) and c else "unknown" for c in runs["commit"]
-            )
+            counts.update(c[:12] if isinstance(c, str) and c else "unknown" for c in runs["commit"])
     return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
 
 

@@ -233,9 +233,9 @@ def inputs_digest(points, tasks: Sequence[RunTask], stored: set[str], errors: di
 def quick_digest(spec_file: Path, overrides: dict) -> str:
     """sha256 of what decides a plan before it is validated: the spec file's bytes, the
     overrides (and command-line sweep axes), ``KERNEL_VERSION``, the code of
-    ``PLAN_SOURCES`` (including the spec, env and agent models), ``analysis_version`` and the versions of
-    sensecost and gymnasium (whose envs' P tables the runs use). Equal digests mean equal
-    plans, so ``fresh_results`` can skip validation and planning."""
+    ``PLAN_SOURCES`` (including the spec, env and agent models), ``analysis_version`` and
+    the versions of sensecost and gymnasium (whose envs' P tables the runs use). Equal
+    digests mean equal plans, so ``fresh_results`` can skip validation and planning."""
     import gymnasium
 
     from sensecost.version import source_digest
@@ -614,7 +614,19 @@ def png_bytes(fig) -> bytes:
     with warnings.catch_warnings():  # a crowded figure is still saved, as it is
         warnings.filterwarnings("ignore", "constrained_layout not applied", UserWarning)
         fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
+    return _palette_png(buf.getvalue())
+
+
+def _palette_png(data: bytes) -> bytes:
+    """The PNG ``data`` with at most 256 colours (median cut, no dithering: the same
+    image gives the same bytes), a third of the size of the full-colour file."""
+    from PIL import Image
+
+    image = Image.open(io.BytesIO(data)).convert("RGB")
+    small = image.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    out = io.BytesIO()
+    small.save(out, format="PNG", optimize=True)
+    return out.getvalue()
 
 
 def draw_figure(out_dir: Path, entry: dict):

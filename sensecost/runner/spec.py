@@ -76,9 +76,7 @@ class RankSpec(Strict):
     by how many of the thesis' facts they satisfy and by their distance to the thesis'
     table cells; the best are confirmed on other specs at those specs' own seeds."""
 
-    top: int = Field(
-        3, ge=1, le=10, description="How many of the best settings are confirmed."
-    )
+    top: int = Field(3, ge=1, le=10, description="How many of the best settings are confirmed.")
     confirm: list[str] = Field(
         default_factory=list,
         max_length=20,
