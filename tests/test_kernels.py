@@ -339,9 +339,12 @@ def test_legacy_terminal_updates_learn_values_at_terminal_states():
 
 
 def test_temporl_is_the_skip_agent_without_cost_and_with_all_sub_sequence_updates():
+    # TempoRL: no cost, every sub-sequence updated, J bootstrapping from max_a Q
     temporl = make_params("temporl", k_max=5, k_ties="largest")
-    assert temporl == make_params("skip", k_max=5, cost=0.0, skip_updates="all", k_ties="largest")
-    assert temporl != make_params("skip", k_max=5, skip_updates="all", k_ties="largest")
+    same = {"skip_updates": "all", "skip_bootstrap": "q", "k_ties": "largest"}
+    assert temporl == make_params("skip", k_max=5, cost=0.0, **same)
+    assert temporl != make_params("skip", k_max=5, **same)  # the skip agent pays a cost
+    assert temporl != make_params("skip", k_max=5, cost=0.0, skip_updates="all")
 
 
 @pytest.mark.parametrize(

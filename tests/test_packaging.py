@@ -114,8 +114,11 @@ def _slug(heading: str) -> str:
 
 
 def _anchors(path: Path) -> set[str]:
-    lines = path.read_text().splitlines()
-    return {_slug(line.lstrip("#")) for line in lines if line.startswith("#")}
+    """A page's anchors: its headings' slugs and its explicit ``<a id="...">`` names."""
+    text = path.read_text()
+    lines = text.splitlines()
+    headings = {_slug(line.lstrip("#")) for line in lines if line.startswith("#")}
+    return headings | set(re.findall(r'<a id="([^"]+)"', text))
 
 
 def _project_files() -> list[Path]:

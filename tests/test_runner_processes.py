@@ -177,7 +177,8 @@ def test_processes_threads_and_one_job_give_bit_identical_runs(tmp_path):
     ]:
         caches[label] = tmp_path / label
         report = execute(tasks, cache=caches[label], jobs=jobs, backend=backend)
-        assert report.count("computed") == len(tasks) and not report.failed
+        outcomes = [(o.task.label, o.status, o.error) for o in report.outcomes]
+        assert report.count("computed") == len(tasks) and not report.failed, outcomes
     one = snapshot(caches["one"])
     assert_same_runs(snapshot(caches["two"]), one)
     assert_same_runs(snapshot(caches["threads"]), one)
