@@ -38,23 +38,42 @@ def inodes(cache):
     return {p.stem: p.stat().st_ino for p in cache.glob("*/*.npz")}
 
 
-@pytest.fixture
-def done(tmp_path):
-    """The tiny spec run once: (spec, cache, out, snapshot of the cache, CLI result)."""
-    spec = write_spec(tmp_path, TINY_SPEC)
-    cache, out = tmp_path / "cache", tmp_path / "out"
-    result = run(spec, cache, out)
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    """The tiny spec run once for the module: (folder, CLI result)."""
+    base = tmp_path_factory.mktemp("store")
+    spec = write_spec(base, TINY_SPEC)
+    result = run(spec, base / "cache", base / "out")
     assert "8 computed, 0 cached, 0 failed" in result.output
-    assert len(stored_keys(cache)) == 8
+    assert len(stored_keys(base / "cache")) == 8
+    return base, result
+
+
+@pytest.fixture
+def done(first_run, tmp_path):
+    """A private copy of the first run: (spec, cache, out, snapshot of the cache, CLI
+    result). Copied files keep their bytes and times, so the outputs stay up to date."""
+    base, result = first_run
+    for name in ("cache", "out", "spec.yaml"):
+        src, dst = base / name, tmp_path / name
+        if src.is_dir():
+            shutil.copytree(src, dst, copy_function=shutil.copy2)
+        elif src.exists():
+            shutil.copy2(src, dst)
+    spec = tmp_path / "spec.yaml"
+    cache, out = tmp_path / "cache", tmp_path / "out"
     return spec, cache, out, snapshot(cache), result
 
 
 def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     spec, cache, out, first, first_result = done
     folder = out / "tiny"
-    published = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    def outputs(folder):  # published files (a dot file is a local note, not an output)
+        return [p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")]
+
+    published = {p.name: p.read_bytes() for p in outputs(folder)}
     assert {"runs.csv", "summary.csv", "curves.csv", "manifest.json"} <= set(published)
-    mtimes = {p.name: p.stat().st_mtime_ns for p in folder.iterdir() if p.is_file()}
+    mtimes = {p.name: p.stat().st_mtime_ns for p in outputs(folder)}
     files = inodes(cache)
     first_table = [ln for ln in first_result.stdout.splitlines() if "cached" not in ln]
 
@@ -64,8 +83,8 @@ def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     assert inodes(cache) == files  # no cache file rewritten
     assert_same_runs(snapshot(cache), first)
     # the outputs were up to date: not one published file was rewritten
-    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == published
-    assert {p.name: p.stat().st_mtime_ns for p in folder.iterdir() if p.is_file()} == mtimes
+    assert {p.name: p.read_bytes() for p in outputs(folder)} == published
+    assert {p.name: p.stat().st_mtime_ns for p in outputs(folder)} == mtimes
     table = [ln for ln in result.stdout.splitlines() if "cached" not in ln]
     assert table == first_table
     assert any("cliff1" in ln and "ours" in ln for ln in table)
