@@ -75,7 +75,10 @@ def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     assert {"runs.csv", "summary.csv", "curves.csv", "manifest.json"} <= set(published)
     mtimes = {p.name: p.stat().st_mtime_ns for p in outputs(folder)}
     files = inodes(cache)
-    first_table = [ln for ln in first_result.stdout.splitlines() if "cached" not in ln]
+    def table_of(stdout):  # the summary table's rows (the header names the folders)
+        return [ln for ln in stdout.splitlines() if "│" in ln]
+
+    first_table = table_of(first_result.stdout)
 
     result = run(spec, cache, out)
     assert "runs: 8 (8 cached, 0 to compute)" in result.output
@@ -85,8 +88,8 @@ def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     # the outputs were up to date: not one published file was rewritten
     assert {p.name: p.read_bytes() for p in outputs(folder)} == published
     assert {p.name: p.stat().st_mtime_ns for p in outputs(folder)} == mtimes
-    table = [ln for ln in result.stdout.splitlines() if "cached" not in ln]
-    assert table == first_table
+    table = table_of(result.stdout)
+    assert table and table == first_table
     assert any("cliff1" in ln and "ours" in ln for ln in table)
 
 
