@@ -23,7 +23,15 @@ from sensecost.seeding import run_generators
 
 BENCH_AGENTS = {
     "q": dict(kind="q"),
-    "skip": dict(kind="skip", k_max=7, cost=0.01),
+    "skip": dict(kind="skip", k_max=7, cost=0.01),  # the default reading
+    "skip-literal": dict(  # the thesis' literal reading (docs/readings.md)
+        kind="skip",
+        k_max=7,
+        cost=0.01,
+        cost_mode="skip_reward",
+        cost_in_q=False,
+        skip_bootstrap="q",
+    ),
     "temporl": dict(kind="temporl", k_max=7),
     "amrl": dict(kind="amrl", obs_cost=0.01),
 }
