@@ -312,3 +312,12 @@ def test_the_contrast_table_lists_every_factor_by_spread():
     assert table[2].startswith("| cost_mode | 0.80 |")
     assert "observation_cost: 0.85 (0.80)" in table[2]
     assert table[3].startswith("| alpha | 0.10 |")
+
+
+def test_the_best_confirmed_setting_has_the_most_facts_then_the_smaller_distance():
+    a = {"holds": 21, "distance": 0.3, "rank": 1}
+    b = {"holds": 23, "distance": 0.5, "rank": 2}
+    c = {"holds": 23, "distance": 0.4, "rank": 3}
+    assert readings.best_confirmed([a, b]) is b
+    assert readings.best_confirmed([a, b, c]) is c
+    assert readings.best_confirmed([]) is None

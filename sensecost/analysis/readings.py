@@ -393,6 +393,7 @@ def study_markdown(
             "facts holding",
             "failing",
             "no verdict",
+            "distance",
             "claims holding",
             "claims failing",
         ]
@@ -400,6 +401,7 @@ def study_markdown(
         for c in confirmed:
             lines.append(
                 f"| {c['name']} | {c['seeds']} | {c['holds']} | {c['fails']} | {c['undecided']} "
+                f"| {fmt(c['distance'], 3)} "
                 f"| {', '.join(c['claims_hold']) or '-'} | {', '.join(c['claims_fail']) or '-'} |"
             )
         out.append(
@@ -407,6 +409,15 @@ def study_markdown(
             "reading, rerun on the specs of Tables 4.1 and 4.2 and Figure 4.6 at their seeds):"
         )
         out.append("\n".join(lines))
+        top = best_confirmed(confirmed)
+        total = top["holds"] + top["fails"] + top["undecided"]
+        out.append(
+            f"Confirmed at {top['seeds']} seeds, {top['name']} explains the thesis best: "
+            f"{top['holds']} of {total} facts hold, at distance {fmt(top['distance'], 3)} "
+            f"from the thesis' table cells; its claims that hold: "
+            f"{', '.join(top['claims_hold']) or 'none'}; that fail: "
+            f"{', '.join(top['claims_fail']) or 'none'}."
+        )
     for title, by_table in tables.items():
         for table, md in by_table.items():
             out.append(f"**Table {table} under {title}**")
@@ -500,11 +511,12 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     chosen = ranking.head(report.rank.top)
     if literal is not None and literal not in set(chosen["setting"]):
         chosen = pd.concat([chosen, ranking[ranking["setting"] == literal]])
-    confirmed, conf_rows, tables = [], [], {}
+    confirmed, conf_rows = [], []
     for _, series in chosen.iterrows():
         setting, rank_of = series["setting"], int(series["rank"])
         name = f"rank {rank_of}" + (" (the literal reading)" if setting == literal else "")
         found = []
+        table_md: dict[str, str] = {}
         for spec in specs:
             from sensecost.runner.load import load_spec
             from sensecost.runner.session import plan
@@ -530,13 +542,7 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
             for t in _tables_of(res):
                 from sensecost.analysis.readme import thesis_table_markdown
 
-                if setting == literal or rank_of == 1:
-                    title = (
-                        "the thesis' literal reading"
-                        if setting == literal
-                        else ("the reading that explains the thesis best (rank 1)")
-                    )
-                    tables.setdefault(title, {})[t] = thesis_table_markdown(evaluate_report(res), t)
+                table_md[t] = thesis_table_markdown(evaluate_report(res), t)
         named = [(e, v) for e, v in found if not v.id.startswith("table-")]
         named_verdicts = [v for _, v in named]
         cells = [v for _, v in found if v.id.startswith("table-") and v.id.count("/") == 4]
@@ -549,11 +555,23 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
                 "undecided": sum(v.verdict is None for v in cells + named_verdicts),
                 "claims_hold": _by_claim(named, True),
                 "claims_fail": _by_claim(named, False),
+                "setting": setting,
+                "rank": rank_of,
+                "literal": setting == literal,
+                "distance": _distance(cells),
+                "tables": table_md,
             }
         )
     from sensecost.runner.load import _short_names
 
     short = dict(zip(paths, _short_names(paths), strict=True))
+    best = best_confirmed(confirmed)
+    tables = {}
+    for c in confirmed:
+        if c["literal"]:
+            tables["the thesis' literal reading"] = c["tables"]
+    if best is not None and not best["literal"]:
+        tables[f"the reading that explains the thesis best ({best['name']})"] = best["tables"]
     contrast_frames, sentences = [], []
     for target in report.rank.explain:
         env, agent, metric = target.split("/")
@@ -587,6 +605,28 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
 STUDY_FILES = ("settings.csv", "facts.csv", "contrasts.csv", "confirmed.csv", "study.md")
 #: Those results/README.md links (facts.csv, one row per setting and fact, is rebuilt).
 PUBLISHED = ("study.md", "settings.csv", "contrasts.csv", "confirmed.csv")
+
+
+def _distance(cells: Sequence[Verdict]) -> float:
+    """The distance of confirmed table cells to the thesis' (as ``rank``'s: reward MAD +
+    steps MAD / 100, under the closer protocol); NaN without cells."""
+    frame = distance_frame(list(cells))
+    if frame.empty:
+        return math.nan
+    return float((frame["reward_mad"] + frame["steps_mad"] / 100.0).min())
+
+
+def best_confirmed(confirmed: Sequence[dict]) -> dict | None:
+    """The confirmed setting that explains the thesis best: the most facts holding, then
+    the smaller distance, then the better screen rank. None without confirmations."""
+    if not confirmed:
+        return None
+
+    def key(c):
+        d = c["distance"]
+        return (-c["holds"], math.inf if math.isnan(d) else d, c["rank"])
+
+    return min(confirmed, key=key)
 
 
 def _by_claim(named, verdict) -> list[str]:
