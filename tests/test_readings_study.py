@@ -129,8 +129,8 @@ def test_the_explanation_names_the_factor_that_moves_the_metric_most():
     c = readings.contrasts(summary, frame, "zz", "ours", "success", ["cost_mode", "alpha"])
     text = readings.explain_contrast(c, "success")
     assert text.startswith("success moves most with cost_mode")
-    assert "0.85 at observation_cost" in text and "0.05 at skip_reward" in text
-    assert "next is alpha" in text
+    assert "observation_cost changes it by 0.80 against skip_reward" in text
+    assert "the means are 0.85 and 0.05" in text and "next is alpha (effect 0.10)" in text
     # flip: make alpha the stronger factor
     summary["success"] = [
         0.1 * (m == "observation_cost") + 0.9 * (a == 0.5)
@@ -139,6 +139,22 @@ def test_the_explanation_names_the_factor_that_moves_the_metric_most():
     c = readings.contrasts(summary, frame, "zz", "ours", "success", ["cost_mode", "alpha"])
     assert readings.explain_contrast(c, "success").startswith("success moves most with alpha")
     assert readings.explain_contrast(c.iloc[0:0], "x") == "no setting measured x."
+
+
+def test_a_factor_confounded_by_missing_settings_is_not_called_an_effect():
+    # 'b' exists at True only where 'a' is on (as the baseline's cost_in_q exists only
+    # under observation_cost): its level means differ, its paired effect is zero
+    rows, summary = [], []
+    for a, b in [(False, False), (True, False), (True, True)]:
+        label = f"a={a},b={b}"
+        rows.append({"setting": label, "a": a, "b": b})
+        summary.append({"point": label, "env": "e", "agent": "x", "m": 1.0 * a})
+    c = readings.contrasts(pd.DataFrame(summary), pd.DataFrame(rows), "e", "x", "m", ["a", "b"])
+    eff = readings.effects(c)
+    assert eff["a"] == pytest.approx(1.0) and eff["b"] == pytest.approx(0.0)
+    spread_b = c[c["factor"] == "b"]["spread"].iloc[0]
+    assert spread_b == pytest.approx(0.5)  # the confounded marginal difference
+    assert readings.explain_contrast(c, "m").startswith("m moves most with a")
 
 
 def test_setting_overrides_skip_agents_the_spec_does_not_have():
@@ -294,7 +310,7 @@ def test_the_study_ranks_confirms_and_reports(tmp_path):
     assert (folder / "best-1" / "mini" / "manifest.json").exists()
     study = (folder / "study.md").read_text()
     assert "The setting that explains the thesis best is rank 1" in study
-    assert "On cliff1, the final success of ours moves most with" in study
+    assert "On cliff1, the final success of ours" in study
     readme = (out / "README.md").read_text()
     assert "The setting that explains the thesis best" in readme
     # a second reproduce computes nothing and rewrites no file
@@ -309,6 +325,7 @@ def test_the_contrast_table_lists_every_factor_by_spread():
     summary, frame = _grid()
     c = readings.contrasts(summary, frame, "zz", "ours", "success", ["cost_mode", "alpha"])
     table = readings.contrast_markdown(c).splitlines()
+    assert table[0].startswith("| factor | effect |")
     assert table[2].startswith("| cost_mode | 0.80 |")
     assert "observation_cost: 0.85 (0.80)" in table[2]
     assert table[3].startswith("| alpha | 0.10 |")

@@ -179,30 +179,52 @@ def contrasts(
     return pd.DataFrame(out)
 
 
+def effects(frame: pd.DataFrame) -> pd.Series:
+    """Each factor's effect: the largest paired difference, in absolute value, between a
+    level and the first one with every other factor fixed (NaN pairs ignored). Unlike
+    the spread of the level means, it is not confounded by settings that exist at one
+    level only. Sorted largest first (ties by spread)."""
+    rows = []
+    for factor, sub in frame.groupby("factor", sort=False):
+        paired = sub["paired"].abs()
+        rows.append(
+            (
+                factor,
+                float(paired.max()) if paired.notna().any() else 0.0,
+                float(sub["spread"].iloc[0]),
+            )
+        )
+    rows.sort(key=lambda r: (-r[1], -r[2]))
+    return pd.Series({f: e for f, e, _ in rows}, dtype=float)
+
+
 def strongest_factor(frame: pd.DataFrame) -> dict | None:
-    """The factor whose levels move the metric most (largest ``spread``), with its best
-    and worst level; None if the frame is empty."""
+    """The factor with the largest paired effect (``effects``), its first level and the
+    level whose paired difference is largest; the runner-up factor. None if empty."""
     if frame.empty:
         return None
-    by = frame.groupby("factor")["spread"].first().sort_values(ascending=False)
+    by = effects(frame)
     factor = by.index[0]
-    sub = frame[frame["factor"] == factor].sort_values("mean")
+    sub = frame[frame["factor"] == factor]
+    base = sub.iloc[0].to_dict()
+    moved = sub.loc[sub["paired"].abs().fillna(-1).idxmax()].to_dict()
     return {
         "factor": factor,
-        "spread": float(by.iloc[0]),
-        "low": sub.iloc[0].to_dict(),
-        "high": sub.iloc[-1].to_dict(),
+        "effect": float(by.iloc[0]),
+        "base": base,
+        "moved": moved,
         "second": by.index[1] if len(by) > 1 else None,
-        "second_spread": float(by.iloc[1]) if len(by) > 1 else math.nan,
+        "second_effect": float(by.iloc[1]) if len(by) > 1 else math.nan,
     }
 
 
 def contrast_markdown(frame: pd.DataFrame) -> str:
-    """Every factor of a contrast frame as one row: the mean at each level and, in
-    brackets, the paired difference to the first level with every other factor fixed."""
-    lines = ["| factor | spread | levels: mean (paired difference to the first level) |"]
+    """Every factor of a contrast frame as one row, largest effect first: its effect,
+    and per level the mean over the settings and, in brackets, the paired difference
+    to the first level with every other factor fixed."""
+    lines = ["| factor | effect | levels: mean (paired difference to the first level) |"]
     lines.append("|---|---|---|")
-    order = frame.groupby("factor", sort=False)["spread"].first().sort_values(ascending=False)
+    order = effects(frame)
     for factor in order.index:
         sub = frame[frame["factor"] == factor]
         cells = "; ".join(
@@ -214,21 +236,22 @@ def contrast_markdown(frame: pd.DataFrame) -> str:
 
 
 def explain_contrast(frame: pd.DataFrame, what: str) -> str:
-    """One sentence naming the factor that moves ``what`` most, with its measured
-    levels, and the runner-up: built from ``strongest_factor``."""
+    """One sentence naming the factor with the largest paired effect on ``what``, with
+    the measured difference and the level means, and the runner-up factor."""
     top = strongest_factor(frame)
     if top is None:
         return f"no setting measured {what}."
-    lo, hi = top["low"], top["high"]
+    base, moved = top["base"], top["moved"]
+    if top["effect"] == 0:
+        return f"no factor changes {what} when the others are held fixed."
     text = (
-        f"{what} moves most with {top['factor']}: {fmt(hi['mean'], 2)} at {hi['level']} "
-        f"against {fmt(lo['mean'], 2)} at {lo['level']} (means over {hi['n']} and {lo['n']} "
-        f"settings; paired difference to {frame[frame['factor'] == top['factor']].iloc[0]['level']}"
-        f" with every other factor fixed: {fmt(hi['paired'], 2)} at {hi['level']}, "
-        f"{fmt(lo['paired'], 2)} at {lo['level']})"
+        f"{what} moves most with {top['factor']}: with every other factor fixed, "
+        f"{moved['level']} changes it by {fmt(moved['paired'], 2)} against {base['level']} "
+        f"(over {moved['pairs']} matched pairs of settings; the means are "
+        f"{fmt(moved['mean'], 2)} and {fmt(base['mean'], 2)})"
     )
     if top["second"] is not None:
-        text += f"; next is {top['second']} (spread {fmt(top['second_spread'], 2)})"
+        text += f"; next is {top['second']} (effect {fmt(top['second_effect'], 2)})"
     return text + "."
 
 
@@ -247,23 +270,6 @@ def setting_overrides(setting_row: pd.Series, paths: Sequence[str], agents: Sequ
         if isinstance(value, float) and value.is_integer() and p.endswith("k_max"):
             value = int(value)
         out[p] = value.item() if hasattr(value, "item") else value
-    return out
-
-
-def confirm_plans(ranking: pd.DataFrame, paths, specs: Sequence[Path], top: int, root: Path):
-    """Plans that rerun the ``top`` best settings on each spec: results go to
-    ``root/best-<rank>/<spec name>/``. Returns [(rank, setting, plan), ...]."""
-    from sensecost.runner.load import load_spec
-    from sensecost.runner.session import plan
-
-    out = []
-    for _, series in ranking.head(top).iterrows():
-        row = series  # columns are dotted paths: not attribute names
-        for spec in specs:
-            agents = list(load_spec(spec)[0].spec.agents)
-            p = plan(spec, out=root, overrides=setting_overrides(series, paths, agents))
-            folder = root / f"best-{row['rank']}" / p.points[0].spec.name
-            out.append((row["rank"], row["setting"], dataclasses.replace(p, out_dir=folder)))
     return out
 
 

@@ -33,7 +33,6 @@ import io
 import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import warnings
@@ -127,33 +126,6 @@ def write_csv(path: Path, frame: pd.DataFrame) -> bool:
     from sensecost.analysis.frame import csv_text
 
     return write_if_changed(path, csv_text(frame))
-
-
-def git_state(outputs: Path | None = None) -> dict:
-    """{"commit": sha or None, "dirty": bool or None} of the checkout sensecost runs from;
-    changes inside ``outputs`` (a folder this invocation writes) do not count as dirty."""
-    root = Path(sensecost.__file__).resolve().parent.parent
-    pathspec = ["--", "."]
-    if outputs is not None:
-        try:
-            inside = Path(outputs).resolve().relative_to(root)
-            pathspec.append(f":(exclude){inside.as_posix()}")
-        except ValueError:
-            pass
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", *pathspec],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return {"commit": None, "dirty": None}
-    return {"commit": commit, "dirty": bool(status.strip())}
 
 
 def versions() -> dict:
