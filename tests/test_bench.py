@@ -31,7 +31,7 @@ def test_bench_pipeline_json_adds_up(tmp_path):
     )
     assert result.exit_code == 0, result.output
     figures = json.loads(result.stdout)
-    assert set(figures["agents"]) == {"q", "skip", "temporl", "amrl"}
+    assert set(figures["agents"]) == {"q", "skip", "skip-literal", "temporl", "amrl"}
     f = figures["pipeline"]
     assert set(f) == PIPELINE_KEYS
     assert f["spec"] == str(spec) and f["backend"] == "processes"

@@ -5,6 +5,7 @@ import json
 import os
 import shutil
 
+import numpy as np
 import pytest
 from _runner_helpers import (
     TINY_SPEC,
@@ -259,3 +260,30 @@ def test_an_array_whose_bytes_fail_their_checksum_is_corrupt(tmp_path):
     path.write_bytes(data.replace(b"(240, 7)", b"(24, 7) "))
     with pytest.raises(store.CorruptRun):
         store.load_run(cache, key)
+
+
+def test_threads_encode_and_decode_at_once_with_the_same_bytes(done):
+    """The thread backend encodes runs in several threads at once. Zstandard's objects
+    are not thread-safe, so each thread must use its own; a shared one crashed CI."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    _, cache, _, _, _ = done
+    keys = sorted(stored_keys(cache))
+    runs = {key: store.load_run(cache, key) for key in keys}
+    expected = {key: store.encode_run(key, *runs[key]) for key in keys}
+    barrier = threading.Barrier(4)
+
+    def work(key):
+        barrier.wait(timeout=30)  # start together, so the encodes overlap
+        out = []
+        for _ in range(40):
+            out.append(store.encode_run(key, *runs[key]) == expected[key])
+            again = run_arrays(store.load_run(cache, key)[0])
+            out.append(all(np.array_equal(a, again[n]) for n, a in run_arrays(runs[key][0]).items()))
+        return all(out), id(store._zstd()[0])
+
+    with ThreadPoolExecutor(4) as pool:
+        answers = list(pool.map(work, keys[:4]))
+    assert all(same for same, _ in answers)
+    assert len({ident for _, ident in answers}) == 4  # one compressor per thread

@@ -19,6 +19,7 @@ import json
 import os
 import subprocess
 import tempfile
+import threading
 import zipfile
 from functools import lru_cache
 from pathlib import Path
@@ -82,14 +83,23 @@ _OLD_MEMBER = ".npy"
 _REQUIRED = ("meta", "tables.q", "train.steps")
 
 
-@lru_cache(maxsize=1)
-def _zstd():
-    import zstandard
+_PER_THREAD = threading.local()
 
-    return (
-        zstandard.ZstdCompressor(level=COMPRESS_LEVEL, write_checksum=True),
-        zstandard.ZstdDecompressor(),
-    )
+
+def _zstd():
+    """(compressor, decompressor) of the calling thread. Zstandard's objects are not
+    thread-safe (two threads compressing with one object crash the process), and the
+    thread backend encodes in several threads at once, so each thread gets its own."""
+    pair = getattr(_PER_THREAD, "zstd", None)
+    if pair is None:
+        import zstandard
+
+        pair = (
+            zstandard.ZstdCompressor(level=COMPRESS_LEVEL, write_checksum=True),
+            zstandard.ZstdDecompressor(),
+        )
+        _PER_THREAD.zstd = pair
+    return pair
 
 
 def encode_run(key: str, result: RunResult, meta: dict) -> bytes:
