@@ -69,6 +69,7 @@ def done(first_run, tmp_path):
 def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     spec, cache, out, first, first_result = done
     folder = out / "tiny"
+
     def outputs(folder):  # published files (a dot file is a local note, not an output)
         return [p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")]
 
@@ -76,6 +77,7 @@ def test_rerun_computes_nothing_and_gives_identical_outputs(done):
     assert {"runs.csv", "summary.csv", "curves.csv", "manifest.json"} <= set(published)
     mtimes = {p.name: p.stat().st_mtime_ns for p in outputs(folder)}
     files = inodes(cache)
+
     def table_of(stdout):  # the summary table's rows (the header names the folders)
         return [ln for ln in stdout.splitlines() if "│" in ln]
 
@@ -280,7 +282,8 @@ def test_threads_encode_and_decode_at_once_with_the_same_bytes(done):
         for _ in range(40):
             out.append(store.encode_run(key, *runs[key]) == expected[key])
             again = run_arrays(store.load_run(cache, key)[0])
-            out.append(all(np.array_equal(a, again[n]) for n, a in run_arrays(runs[key][0]).items()))
+            first = run_arrays(runs[key][0])
+            out.append(all(np.array_equal(a, again[n]) for n, a in first.items()))
         return all(out), id(store._zstd()[0])
 
     with ThreadPoolExecutor(4) as pool:
