@@ -85,6 +85,9 @@ def test_never_reproduced_lists_the_facts_that_hold_nowhere():
     assert readings.never_reproduced(vs, {"a", "b", "c"}) == []
     undecided = [_verdict("a", "z", None), _verdict("b", "z", None)]
     assert readings.never_reproduced(undecided, {"a", "b"}) == []  # nothing decided it
+    # a fact that held in a confirmation run is reproduced, whatever the screen said
+    assert readings.never_reproduced(vs, {"a", "b"}, frozenset({"y"})) == []
+    assert readings.never_reproduced(vs, {"a", "b"}, frozenset({"x"})) == ["y"]
 
 
 def test_fact_names_group_table_cells_by_protocol():

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from sensecost.analysis.claims import Verdict, evaluate_all, fmt, verdict_frame
+from sensecost.analysis.claims import HOLDS, Verdict, evaluate_all, fmt, verdict_frame
 from sensecost.analysis.frame import swept_column
 from sensecost.analysis.thesis_claims import CLAIMS, distance_frame, table_claims
 
@@ -282,9 +282,14 @@ def _facts_by_setting(verdict_list: Sequence[Verdict]) -> pd.DataFrame:
     return vf[["point", "id", "source", "status"]].rename(columns={"point": "setting"})
 
 
-def never_reproduced(verdict_list: Sequence[Verdict], settings_kept: set[str]) -> list[str]:
-    """The facts that fail in some of ``settings_kept`` and hold in none (facts no setting
-    could decide are not listed): ids, in the order first seen."""
+def never_reproduced(
+    verdict_list: Sequence[Verdict],
+    settings_kept: set[str],
+    held_elsewhere: frozenset = frozenset(),
+) -> list[str]:
+    """The facts that fail in some of ``settings_kept`` and hold in none of them, nor in
+    ``held_elsewhere`` (ids of facts that held in a confirmation run); facts no setting
+    could decide are not listed. Ids, in the order first seen."""
     holds: dict[str, bool] = {}
     decided: set[str] = set()
     for v in verdict_list:
@@ -292,7 +297,7 @@ def never_reproduced(verdict_list: Sequence[Verdict], settings_kept: set[str]) -
             holds[v.id] = holds.get(v.id, False) or v.verdict is True
             if v.verdict is not None:
                 decided.add(v.id)
-    return [i for i, ok in holds.items() if not ok and i in decided]
+    return [i for i, ok in holds.items() if not ok and i in decided and i not in held_elsewhere]
 
 
 def fact_names(ids: Sequence[str]) -> list[str]:
@@ -431,7 +436,8 @@ def study_markdown(
     if contrast_sentences:
         out.append(
             "**What moves the numbers** (measured contrasts over the settings of the screen; "
-            "each factor's spread is the range of its level means):"
+            "a factor's effect is its largest paired difference between a level and the "
+            "first level, every other factor held fixed):"
         )
         for sentence, table in contrast_sentences:
             out.append(f"- {sentence}")
@@ -439,7 +445,9 @@ def study_markdown(
     if unreproduced:
         out.append(
             "**What no setting reproduces** (facts that fail in some ranked setting and hold "
-            "in none): " + "; ".join(fact_names(unreproduced)) + "."
+            "in none, neither in the screen nor in the confirmations): "
+            + "; ".join(fact_names(unreproduced))
+            + "."
         )
     return "\n\n".join(out) + "\n"
 
@@ -591,7 +599,8 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
                 contrast_markdown(c) if not c.empty else "",
             )
         )
-    unreproduced = never_reproduced(verdict_list, kept)
+    held_confirmed = frozenset(r["id"] for r in conf_rows if r["status"] == HOLDS)
+    unreproduced = never_reproduced(verdict_list, kept, held_confirmed)
     md = study_markdown(
         ranking, paths, screen_seeds, n_facts, literal, confirmed, sentences, unreproduced, tables
     )
