@@ -53,6 +53,19 @@ def test_example_spec_runs_end_to_end(tmp_path):
     assert not (out / "cliff").exists()
 
 
+def test_output_folders_are_named_by_the_overrides_as_typed():
+    from sensecost.runner.session import output_folder
+
+    assert output_folder("cliff", {}) == "cliff"
+    assert output_folder("cliff", {"seeds": 5, "episodes": 2000}) == "cliff+episodes=2000+seeds=5"
+    swept = output_folder("cliff", {"seeds": 5}, {"agents.ours.k_max": [1, 3, 7]})
+    assert swept == "cliff+seeds=5+agents.ours.k_max=1,3,7"
+    mode = output_folder("cliff", {"agents.*.cost_mode": "skip_reward", "gamma": 0.99})
+    assert mode == "cliff+agents.-.cost_mode=skip_reward+gamma=0.99"  # '*' is not kept
+    long = output_folder("cliff", {f"agents.a{i}.cost": 0.5 for i in range(20)})
+    assert long.startswith("cliff+overrides-") and len(long) < 40
+
+
 def test_defaults_are_the_thesis_values(tmp_path):
     (point,) = load_spec(write_spec(tmp_path, MINIMAL))
     spec = point.spec

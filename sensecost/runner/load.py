@@ -453,7 +453,13 @@ def load_spec_data(
 
 
 def describe_overrides(overrides: dict[str, Any], sweep: dict[str, list] | None = None) -> str:
-    """A short, file-name-safe tag for a set of overrides (``episodes=50,seeds=2``)."""
-    items = [f"{k}={json.dumps(v, sort_keys=True)}" for k, v in sorted(overrides.items())]
-    items += [f"{k}={json.dumps(v)}" for k, v in sorted((sweep or {}).items())]
-    return ",".join(items)
+    """A short tag for a set of overrides and command-line sweep axes, ``+`` between
+    items: ``episodes=50+seeds=2+agents.ours.k_max=1,3,7`` (keys sorted; a sweep axis's
+    values joined by commas, as typed)."""
+
+    def text(value: Any) -> str:
+        return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+    items = [f"{k}={text(v)}" for k, v in sorted(overrides.items())]
+    items += [f"{k}={','.join(text(x) for x in v)}" for k, v in sorted((sweep or {}).items())]
+    return "+".join(items)

@@ -70,7 +70,7 @@ def output_folder(name: str, overrides: dict, sweep: dict | None = None) -> str:
     if not overrides and not sweep:
         return name
     tag = describe_overrides(overrides, sweep)
-    safe = re.sub(r"[^A-Za-z0-9_.=+-]+", "-", tag.replace(",", "+")).strip("-")
+    safe = re.sub(r"[^A-Za-z0-9_.,=+-]+", "-", tag).strip("-")
     if len(name) + 1 + len(safe) > 100:
         safe = "overrides-" + hashlib.sha256(tag.encode()).hexdigest()[:12]
     return f"{name}+{safe}"
