@@ -664,8 +664,21 @@ def _print_matrix(p, cache: Path) -> None:
     console.print(f"  outputs: {p.out_dir}/   cache: {cache}/")
 
 
-def _summary_table(summary, title: str) -> Table:
-    table = Table(title=title)
+#: Rows of a summary printed to the terminal at most; the rest are in table.md (a sweep of
+#: a few hundred points would take seconds to print and fill screens).
+MAX_PRINTED_ROWS = 48
+
+
+def _summary_table(summary, title: str, out_dir=None) -> Table:
+    """The final-evaluation summary as a terminal table, its first ``MAX_PRINTED_ROWS``
+    rows; a caption says how many more there are and where (``out_dir``/table.md)."""
+    hidden = max(0, len(summary) - MAX_PRINTED_ROWS)
+    caption = None
+    if hidden:
+        where = f" (all of them in {out_dir}/table.md)" if out_dir is not None else ""
+        caption = f"... and {hidden} more rows{where}"
+    summary = summary.head(MAX_PRINTED_ROWS)
+    table = Table(title=title, caption=caption)
     has_point = (summary["point"] != "").any()
     cols = (["point"] if has_point else []) + [
         "env",
@@ -768,7 +781,8 @@ def _run_plans(
                 f"[yellow]corrupt cache file recomputed:[/] {escape(msg)}", highlight=False
             )
         if not result.summary.empty:
-            table = _summary_table(result.summary, f"{p.name}: final greedy evaluation")
+            title = f"{p.name}: final greedy evaluation"
+            table = _summary_table(result.summary, title, p.out_dir)
             console.print(fitted(table, ids=("point", "env", "agent")))
         done = report.count("computed") + report.count("recomputed-corrupt")
         distinct = report.distinct("computed", "recomputed-corrupt")
@@ -963,7 +977,8 @@ def report(
             highlight=False,
         )
         if not res.summary.empty:
-            table = _summary_table(res.summary, f"{p.name}: final greedy evaluation")
+            title = f"{p.name}: final greedy evaluation"
+            table = _summary_table(res.summary, title, p.out_dir)
             console.print(fitted(table, ids=("point", "env", "agent")))
         if missing:
             incomplete += 1

@@ -260,3 +260,28 @@ def test_overridden_runs_write_to_their_own_folder(tmp_path):
     assert full.exit_code == 0, full.output
     assert json.loads((out / "tiny" / "manifest.json").read_text())["overrides"] == {}
     assert json.loads((folder / "manifest.json").read_text()) == manifest  # untouched
+
+
+def test_a_long_summary_prints_its_first_rows_and_says_where_the_rest_are():
+    import pandas as pd
+
+    from sensecost.cli import MAX_PRINTED_ROWS, _summary_table
+
+    n = MAX_PRINTED_ROWS + 12
+    summary = pd.DataFrame(
+        {
+            "point": [f"p={i}" for i in range(n)],
+            "env": "cliff1",
+            "agent": "q",
+            "n_seeds": 5,
+            "ext_return": 1.0,
+            "success": 1.0,
+            "decisions": 4.0,
+            "steps": 15.0,
+        }
+    )
+    table = _summary_table(summary, "t", "results/x")
+    assert table.row_count == MAX_PRINTED_ROWS
+    assert table.caption == "... and 12 more rows (all of them in results/x/table.md)"
+    short = _summary_table(summary.head(3), "t", "results/x")
+    assert short.row_count == 3 and short.caption is None
