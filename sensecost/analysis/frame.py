@@ -203,7 +203,7 @@ def eval_frame(
     frame["episode"] = _concat([r.eval_after for r in rs], np.int64)
     for m in metrics:
         frame[m] = _concat([episode_metric(r.eval, m).mean(axis=1) for r in rs], np.float64)
-    return pd.DataFrame(frame)
+    return pd.DataFrame(frame, copy=False)  # columns as they are: no copy into blocks
 
 
 def episode_frame(
@@ -219,7 +219,7 @@ def episode_frame(
     frame["episode"] = _concat([np.arange(1, len(r.train.steps) + 1) for r in rs], np.int64)
     for name in ("ext_return", "total_return", "steps", "decisions", "observations", "outcome"):
         frame[name] = _concat([getattr(r.train, name) for r in rs], None)
-    return pd.DataFrame(frame)
+    return pd.DataFrame(frame, copy=False)  # columns as they are: no copy into blocks
 
 
 def _ids(stored: Sequence[RunTask], columns: Sequence[str] | None) -> pd.DataFrame:

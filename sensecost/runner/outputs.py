@@ -21,8 +21,9 @@ most); ``speed.csv`` when runs have evaluation points; across at least
 ``episodes.parquet`` and ``evals.parquet`` (or ``.csv``).
 
 Every figure is drawn from its published CSV read back (``frame.read_csv`` of the very
-text written). Outputs are rebuilt only when their inputs change (``inputs_digest``:
-spec, stored runs, analysis code version); a file is rewritten only when its bytes change.
+text written), on every usable core (``forked.ForkMap``). Outputs are rebuilt only when
+their inputs change (``inputs_digest``: spec, stored runs, analysis code version); a file
+is rewritten only when its bytes change.
 """
 
 from __future__ import annotations
@@ -577,28 +578,52 @@ DRAW: dict[str, Callable] = {
 
 def png_bytes(fig) -> bytes:
     """A figure as PNG bytes (the same bytes for the same drawing), at ``figures.DPI`` or
-    less for a figure larger than ``MAX_PIXELS``."""
+    less for a figure larger than ``MAX_PIXELS``. Drawn once on an Agg canvas (layout,
+    then the drawing: ``savefig`` would lay it out in a first, blind drawing)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     from sensecost.analysis.figures import DPI
 
     width, height = fig.get_size_inches()
-    dpi = min(DPI, int((MAX_PIXELS / (width * height)) ** 0.5))
-    buf = io.BytesIO()
+    fig.set_dpi(min(DPI, int((MAX_PIXELS / (width * height)) ** 0.5)))
+    canvas = FigureCanvasAgg(fig)
     with warnings.catch_warnings():  # a crowded figure is still saved, as it is
         warnings.filterwarnings("ignore", "constrained_layout not applied", UserWarning)
-        fig.savefig(buf, format="png", dpi=dpi)
-    return _palette_png(buf.getvalue())
+        canvas.draw()
+    return _palette_png(np.asarray(canvas.buffer_rgba())[..., :3])
 
 
-def _palette_png(data: bytes) -> bytes:
-    """The PNG ``data`` with at most 256 colours (median cut, no dithering: the same
-    image gives the same bytes), a third of the size of the full-colour file."""
+def _palette_png(rgb: np.ndarray) -> bytes:
+    """The PNG of an RGB image with at most 256 colours (median cut, no dithering: the
+    same image gives the same bytes), a third of the size of the full-colour file."""
     from PIL import Image
 
-    image = Image.open(io.BytesIO(data)).convert("RGB")
+    image = Image.fromarray(np.ascontiguousarray(rgb))
     small = image.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     out = io.BytesIO()
     small.save(out, format="PNG", optimize=True)
     return out.getvalue()
+
+
+#: Figure kinds drawn first, the slowest (a panel per env or per series): the last figure
+#: drawn, while the other cores wait, is then a small one.
+DRAWN_FIRST = ("curves", "trajectories")
+
+
+def figure_pool(figures: dict[str, dict], frames: dict[str, pd.DataFrame]):
+    """A ``forked.ForkMap`` (started) drawing each figure entry (name -> entry of
+    ``outputs.figures``) from ``frames`` (the published tables by file name) on every
+    usable core, ``DRAWN_FIRST`` first; its ``results()`` are (name, PNG bytes) pairs."""
+    import sensecost.analysis.figures  # noqa: F401 (imported once, before forking)
+    from sensecost.runner.forked import ForkMap
+
+    def draw(name: str) -> tuple[str, bytes]:
+        entry = figures[name]
+        fig = DRAW[entry["kind"]]({d: frames[d] for d in entry["data"]}, **entry["args"])
+        return name, png_bytes(fig)
+
+    order = sorted(figures, key=lambda name: figures[name]["kind"] not in DRAWN_FIRST)
+    return ForkMap(draw, order)
 
 
 def draw_figure(out_dir: Path, entry: dict):
@@ -722,10 +747,11 @@ def render(
         published_frames[name] = read_csv(text)
     for name, text in texts.items():
         write_if_changed(out / name, text)
-    for name, entry in figures.items():
-        fig = DRAW[entry["kind"]]({d: published_frames[d] for d in entry["data"]}, **entry["args"])
-        write_if_changed(out / name, png_bytes(fig))
-    tidy_record = write_tidy_files(plan, results, tidy_format, evals) if tidy else None
+    with figure_pool(figures, published_frames) as pool:  # drawing while the rest is written
+        tidy_record = write_tidy_files(plan, results, tidy_format, evals) if tidy else None
+        pngs = dict(pool.results())
+    for name in figures:
+        write_if_changed(out / name, pngs[name])
     outputs = {"tables": [*tables, *texts], "figures": figures}
     return published_frames, outputs, tidy_record
 
