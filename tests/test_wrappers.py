@@ -426,24 +426,10 @@ def test_smdp_q_learning_through_the_api_reaches_the_goal_with_few_decisions():
 # --- agreement with the numba kernel --------------------------------------------------
 
 
-def kernel_cost_modes():
-    """The cost modes the kernels' ``make_params`` accepts (``cost_mode`` is recent)."""
-    from sensecost.agents import make_params
-
-    modes = ["skip_reward"]
-    try:
-        make_params("skip", cost_mode="observation_cost")
-    except (TypeError, ValueError):  # an unknown keyword, or pydantic's ValidationError
-        return modes
-    return [*modes, "observation_cost"]
-
-
 @pytest.mark.parametrize("mode", MODES)
 def test_the_kernels_greedy_skip_policy_scores_the_same_through_the_wrapper(mode):
     from sensecost.agents import make_params, train_agent
 
-    if mode not in kernel_cost_modes():
-        pytest.skip("make_params has no cost_mode option yet")
     # the literal reading's tables, the cost mode under test
     extra = {"cost_mode": mode, "cost_in_q": False, "skip_bootstrap": "q"}
     p = make_params("skip", k_max=7, cost=0.01, tie_break="first", **extra)
@@ -453,7 +439,7 @@ def test_the_kernels_greedy_skip_policy_scores_the_same_through_the_wrapper(mode
     for metric in (final.ext_return, final.total_return, final.steps, final.decisions):
         assert np.all(metric == metric[0])
     q = r.q  # (S, A) behaviour table
-    j = r.tables["skip"] if hasattr(r, "tables") else r.j  # (S * A, K); RunResult.j before
+    j = r.tables["skip"]  # (S * A, K) skip table
     n_a = q.shape[1]
 
     def policy(s):
