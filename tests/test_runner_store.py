@@ -1,6 +1,7 @@
 """The result store: reruns compute nothing, changes recompute only what changed, corrupt
 files are detected and redone, and --dry-run touches nothing."""
 
+import io
 import json
 import os
 import shutil
@@ -262,6 +263,21 @@ def test_an_array_whose_bytes_fail_their_checksum_is_corrupt(tmp_path):
     path.write_bytes(data.replace(b"(240, 7)", b"(24, 7) "))
     with pytest.raises(store.CorruptRun):
         store.load_run(cache, key)
+
+
+def test_a_runs_bytes_depend_on_its_contents_only(done, monkeypatch):
+    import time
+    import zipfile
+
+    _, cache, _, _, _ = done
+    key = sorted(stored_keys(cache))[0]
+    run = store.load_run(cache, key)
+    first = store.encode_run(key, *run)
+    later = time.time() + 86_400  # a day later: a member stamped with the clock would differ
+    monkeypatch.setattr(time, "time", lambda: later)
+    assert store.encode_run(key, *run) == first
+    with zipfile.ZipFile(io.BytesIO(first)) as archive:
+        assert {m.date_time for m in archive.infolist()} == {(1980, 1, 1, 0, 0, 0)}
 
 
 def test_threads_encode_and_decode_at_once_with_the_same_bytes(done):

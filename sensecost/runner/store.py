@@ -79,6 +79,9 @@ COMPRESS_LEVEL = 1
 #: Suffix of a compressed member; the arrays' names are the members' without it.
 MEMBER = ".npy.zst"
 _OLD_MEMBER = ".npy"
+#: The time stamp of every member: a fixed one, so a run's file bytes depend on its
+#: contents only (``writestr`` with a name would stamp the current time).
+_MEMBER_TIME = (1980, 1, 1, 0, 0, 0)
 #: Members every run file has (``entry_state``).
 _REQUIRED = ("meta", "tables.q", "train.steps")
 
@@ -107,6 +110,7 @@ def encode_run(key: str, result: RunResult, meta: dict) -> bytes:
     data) stored beside the arrays with the run's provenance: ``commit`` and ``dirty`` of
     ``code_commit`` (the commit that computed it) unless ``meta`` gives them.
 
+    The same result and meta give the same bytes (members carry a fixed time stamp).
     Workers encode (the compression runs in parallel); the main process only writes.
     """
     arrays = result.to_arrays()
@@ -118,7 +122,9 @@ def encode_run(key: str, result: RunResult, meta: dict) -> bytes:
         for name, array in arrays.items():
             raw = io.BytesIO()
             np.lib.format.write_array(raw, np.asanyarray(array), allow_pickle=False)
-            archive.writestr(f"{name}{MEMBER}", compressor.compress(raw.getvalue()))
+            member = zipfile.ZipInfo(f"{name}{MEMBER}", date_time=_MEMBER_TIME)
+            member.external_attr = 0o644 << 16
+            archive.writestr(member, compressor.compress(raw.getvalue()))
     return buffer.getvalue()
 
 
