@@ -140,6 +140,13 @@ def test_override_errors_are_the_yaml_errors(in_tmp):
     assert twice.exit_code == 2 and "episodes is given twice" in flat(twice.output)
     assert not (in_tmp / "results").exists()
 
+    # a spec that sweeps episodes: --episodes used to be overridden by the sweep, silently
+    swept = write_spec(in_tmp, MINI + "sweep: {episodes: [5, 10]}\n", name="swept.yaml")
+    clash = cli("run", swept, "--episodes", "7", "--dry-run")
+    assert clash.exit_code == 2
+    assert "the spec sweeps 'episodes'" in flat(clash.output)
+    assert not (in_tmp / "results").exists()
+
 
 def test_sweep_axes_from_the_command_line(in_tmp, narrow):
     spec = write_spec(in_tmp, MINI)

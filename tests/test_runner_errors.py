@@ -136,6 +136,39 @@ CASES = [
         HEAD + "agents:\n  q:\n    kind: q\n    kind: skip\n",
         ["duplicate key 'kind'", "line 8"],
     ),
+    # the audit's silent wrong results: each used to be accepted and then ignored or
+    # miscounted; now each is refused at validation
+    (
+        "duplicate-sweep-values",
+        HEAD + "agents: {ours: {kind: skip}}\nsweep: {agents.ours.cost: [0.01, 0.010, 1.0e-2]}\n",
+        ["'sweep'", "line 6", "repeats the value 0.01"],
+    ),
+    (
+        "slip-on-a-gymnasium-env",
+        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nenvs: [{id: FrozenLake-v1, slip: 0.2}]\n",
+        ["'envs.0'", "line 5", "apply only to grid maps"],
+    ),
+    (
+        "gym-kwargs-on-a-random-map",
+        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nenvs: [{id: random-8x10-p0.20-s0.30-seed7, gym_kwargs: {a: 1}}]\n",
+        ["'envs.0'", "line 5", "gym_kwargs applies only to Gymnasium ids"],
+    ),
+    (
+        "unreachable-within-max-steps",
+        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nmax_steps: 5\nenvs:\n  - {random: {count: 2, sizes: [[12, 12], [12, 12]], "
+        "pit_density: [0.1, 0.1], stochastic: [0.0, 0.0], seed: 1}}\n",
+        ["no goal can be reached from the start within max_steps = 5 steps"],
+    ),
+    (
+        "name-with-a-final-newline",
+        'name: "x\\n"\nepisodes: 5\nenvs: [cliff1]\nagents: {q: {kind: q}}\n',
+        ["'name'", "line 1", "is not allowed"],
+    ),
+    (
+        "gymnasium-env-without-a-p-table",
+        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nenvs: [{id: MountainCar-v0}]\n",
+        ["'envs.0'", "line 5", "no P table"],
+    ),
 ]
 
 
