@@ -10,6 +10,8 @@ from sensecost.runner import load_spec
 from sensecost.runner.matrix import expand
 
 HEAD = "name: bad\nepisodes: 5\nseeds: 2\nenvs: [cliff1]\n"
+#: A spec head without envs (the case gives them).
+TOP = "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\n"
 
 # (id, spec text or None for a missing file, fragments the message must contain)
 CASES = [
@@ -145,17 +147,17 @@ CASES = [
     ),
     (
         "slip-on-a-gymnasium-env",
-        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nenvs: [{id: FrozenLake-v1, slip: 0.2}]\n",
+        TOP + "envs: [{id: FrozenLake-v1, slip: 0.2}]\n",
         ["'envs.0'", "line 5", "apply only to grid maps"],
     ),
     (
         "gym-kwargs-on-a-random-map",
-        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nenvs: [{id: random-8x10-p0.20-s0.30-seed7, gym_kwargs: {a: 1}}]\n",
+        TOP + "envs: [{id: random-8x10-p0.20-s0.30-seed7, gym_kwargs: {a: 1}}]\n",
         ["'envs.0'", "line 5", "gym_kwargs applies only to Gymnasium ids"],
     ),
     (
         "unreachable-within-max-steps",
-        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nmax_steps: 5\nenvs:\n  - {random: {count: 2, sizes: [[12, 12], [12, 12]], "
+        TOP + "max_steps: 5\nenvs:\n  - {random: {count: 2, sizes: [[12, 12], [12, 12]], "
         "pit_density: [0.1, 0.1], stochastic: [0.0, 0.0], seed: 1}}\n",
         ["no goal can be reached from the start within max_steps = 5 steps"],
     ),
@@ -166,7 +168,7 @@ CASES = [
     ),
     (
         "gymnasium-env-without-a-p-table",
-        "name: bad\nepisodes: 5\nseeds: 2\nagents: {q: {kind: q}}\nenvs: [{id: MountainCar-v0}]\n",
+        TOP + "envs: [{id: MountainCar-v0}]\n",
         ["'envs.0'", "line 5", "no P table"],
     ),
 ]
