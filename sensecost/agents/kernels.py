@@ -28,7 +28,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, uint64
+from numba import int64, njit, uint64
 
 from sensecost.agents.params import (
     AMRL,
@@ -93,15 +93,34 @@ def _random(state):
     state[0] = b ^ (b >> uint64(11))
     state[1] = c + (c << uint64(3))
     state[2] = ((c << uint64(24)) | (c >> uint64(40))) + tmp
-    return float(tmp >> uint64(11)) * _TO_UNIT
+    # The 53-bit value fits an int64, whose conversion to double is one instruction.
+    return float(int64(tmp >> uint64(11))) * _TO_UNIT
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _draw(st):
+    """``_random`` on a stream held in a local (4,) tuple: (uniform, next tuple).
+
+    A loop that draws often keeps its stream in registers this way and writes it back to
+    its (4,) array once, at the end.
+    """
+    a, b, c, counter = st
+    tmp = a + b + counter
+    st = (
+        b ^ (b >> uint64(11)),
+        c + (c << uint64(3)),
+        ((c << uint64(24)) | (c >> uint64(40))) + tmp,
+        counter + uint64(1),
+    )
+    return float(int64(tmp >> uint64(11))) * _TO_UNIT, st
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _row_max(table, row):
     best = table[row, 0]
     for i in range(1, table.shape[1]):
-        if table[row, i] > best:
-            best = table[row, i]
+        v = table[row, i]
+        best = v if v > best else best
     return best
 
 
@@ -122,19 +141,17 @@ def _choose(table, row, u_explore, u_pick, eps, tie_random):
         choice = 0
         n_best = 1
         for i in range(1, n):
+            # Selects rather than branches: which entry is largest is hard to predict.
             v = table[row, i]
-            if v > best:
-                best = v
-                choice = i
-                n_best = 1
-            elif v == best:
-                n_best += 1
+            above = v > best
+            n_best = 1 if above else n_best + (v == best)
+            choice = i if above else choice
+            best = v if above else best
         if n_best > 1 and tie_random:
             pick = int(u_pick * n_best)  # the pick-th tie from the first one
             while pick > 0:
                 choice += 1
-                if table[row, choice] == best:
-                    pick -= 1
+                pick -= table[row, choice] == best
     return choice
 
 
@@ -225,14 +242,18 @@ def _skip_episodes(
     """Episodes of the skip family (q, skip, fixed, temporl); see ``_episodes``.
 
     Scratch: ``si`` (K + 1,) int64 holds the states of a macro-step, ``sf`` (K,) float64
-    its extrinsic rewards.
+    its extrinsic rewards (written only for ``skip_updates: all``, their one reader).
     """
     n_actions = Q.shape[1]
-    n_out = mdp.n_outcomes
-    cum = mdp.cum_prob
-    nxt = mdp.next_state
-    rew = mdp.reward
-    term_of = mdp.terminal
+    # The MDP as flat (S * A * M,) views: (s, a, i) is at (s * A + a) * M + i.
+    n_sa = mdp.n_outcomes.size
+    m = mdp.next_state.shape[2]
+    n_out = mdp.n_outcomes.reshape(n_sa)
+    cum = mdp.cum_prob.reshape(n_sa * m)
+    nxt = mdp.next_state.reshape(n_sa * m)
+    rew = mdp.reward.reshape(n_sa * m)
+    term_of = mdp.terminal.reshape(n_sa * m)
+    stochastic = n_out.max() > 1  # else no step draws, checked once per call
     starts = mdp.start_states
     start_cum = mdp.start_cum
     o_ext, o_tot, o_steps, o_dec, o_outcome, o_obs = out
@@ -241,6 +262,7 @@ def _skip_episodes(
     # Macro-step returns are needed by the skip table and by observed-only Q updates.
     macro = learn and (p.kind == SKIP or not p.intermediate_updates)
     choose_k = p.kind == SKIP and p.k_max > 1
+    keep_steps = macro and p.kind == SKIP and p.skip_updates_all  # the macro-step's steps
     if p.cost_mode == OBSERVATION_COST:
         c_obs = -p.cost  # the observed first step of each macro-step
         c_skip = 0.0
@@ -255,6 +277,7 @@ def _skip_episodes(
     gamma = p.gamma
     alpha = p.alpha
     tie_random = p.tie_random
+    st = (rng[0], rng[1], rng[2], rng[3])  # the stream, as a local (see ``_draw``)
     n_rec = 0
     for e in range(epsilons.shape[0]):
         eps = epsilons[e]
@@ -262,7 +285,8 @@ def _skip_episodes(
         count = e < n_visited
         s = starts[0]
         if starts.shape[0] > 1:
-            s = starts[_sample(start_cum, _random(rng))]
+            u, st = _draw(st)
+            s = starts[_sample(start_cum, u)]
         if count:
             visits[s] += 1
         t = 0
@@ -272,20 +296,24 @@ def _skip_episodes(
         outcome = TRUNCATED
         while t < max_steps and outcome == TRUNCATED:
             if learn:
-                u = _random(rng)
-                a = _choose(Q, s, u, _random(rng), eps, tie_random)
+                u, st = _draw(st)
+                u_pick, st = _draw(st)
+                a = _choose(Q, s, u, u_pick, eps, tie_random)
             else:
-                a = _choose(Q, s, 1.0, _random(rng), 0.0, tie_random)
+                u_pick, st = _draw(st)
+                a = _choose(Q, s, 1.0, u_pick, 0.0, tie_random)
             k = p.fixed_k
             if choose_k:
                 row = s * n_actions + a
                 if learn:
-                    u = _random(rng)
-                    k = _choose(J, row, u, _random(rng), eps, tie_random) + 1
+                    u, st = _draw(st)
+                    u_pick, st = _draw(st)
+                    k = _choose(J, row, u, u_pick, eps, tie_random) + 1
                 elif p.k_ties_largest:
                     k = _last_max(J, row) + 1
                 else:
-                    k = _choose(J, row, 1.0, _random(rng), 0.0, tie_random) + 1
+                    u_pick, st = _draw(st)
+                    k = _choose(J, row, 1.0, u_pick, 0.0, tie_random) + 1
             decisions += 1
             s0 = s
             n = 0
@@ -303,12 +331,14 @@ def _skip_episodes(
                     s1 = s
                     r_int = c_skip
                 else:
-                    i = 0
-                    if n_out[s, a] > 1:
-                        i = _sample(cum[s, a], _random(rng))
-                    s1 = nxt[s, a, i]
-                    r = rew[s, a, i]
-                    term = term_of[s, a, i]
+                    sa = s * n_actions + a
+                    i = sa * m
+                    if stochastic and n_out[sa] > 1:
+                        u, st = _draw(st)
+                        i += _sample(cum[i : i + m], u)
+                    s1 = nxt[i]
+                    r = rew[i]
+                    term = term_of[i]
                     r_int = c_skip if n > 0 else c_obs
                     ext += r
                     tot += r + r_int
@@ -317,8 +347,9 @@ def _skip_episodes(
                         visits[s1] += 1
                 r_q = r + r_int if cost_in_q else r
                 if macro:
-                    buf_s[n] = s
-                    buf_r[n] = r
+                    if keep_steps:
+                        buf_s[n] = s
+                        buf_r[n] = r
                     g += disc * (r + r_int)
                     g_q += disc * r_q
                     disc *= gamma
@@ -343,7 +374,8 @@ def _skip_episodes(
                 records[n_rec, 4] = n
                 n_rec += 1
             if macro:
-                buf_s[n] = s
+                if keep_steps:
+                    buf_s[n] = s
                 masked = done and not p.legacy_terminal
                 # Both bootstraps are read before either table is updated.
                 boot_q = 0.0 if masked else disc * _row_max(Q, s)
@@ -363,6 +395,7 @@ def _skip_episodes(
         o_dec[e] = decisions
         o_outcome[e] = outcome
         o_obs[e] = decisions
+    rng[0], rng[1], rng[2], rng[3] = st
     return n_rec
 
 
