@@ -197,3 +197,35 @@ def test_the_modules_design_md_names_exist():
     package = REPO / "sensecost"
     missing = [n for n in named if not (REPO / n).exists() and not (package / n).exists()]
     assert missing == []
+
+
+def _ignored(path: str) -> bool:
+    """Whether git ignores ``path`` (relative to the checkout; it need not exist)."""
+    done = subprocess.run(
+        ["git", "check-ignore", "-q", "--no-index", path], cwd=REPO, capture_output=True
+    )
+    assert done.returncode in (0, 1), done.stderr
+    return done.returncode == 0
+
+
+def test_gitignore_keeps_exactly_the_outputs_the_report_says_are_in_git():
+    from sensecost.analysis.readings import PUBLISHED
+    from sensecost.analysis.readme import in_git
+
+    outputs = [
+        "curves.png", "final.png", "sweep.png", "trajectories_cliff1.png", "profiles.png",
+        "table.md", "summary.csv", "curves.csv", "runs.csv", "manifest.json", "costs.csv",
+        "speed.csv", "trajectories.csv", "visits.csv", "aggregate.csv", "episodes.parquet",
+        "evals.parquet", ".fresh.json",
+    ]  # fmt: skip
+    kept = [name for name in outputs if in_git(name)]
+    assert kept == ["curves.png", "final.png", "sweep.png", "trajectories_cliff1.png",
+                    "profiles.png", "table.md", "summary.csv"]  # fmt: skip
+    for name in outputs:
+        assert _ignored(f"results/cliff/{name}") is not in_git(name), name
+        assert _ignored(f"results/cliff+seeds=2/{name}")  # overridden runs: never in git
+        assert _ignored(f"results/readings/{name}") is (name not in PUBLISHED), name
+    for name in PUBLISHED:
+        assert not _ignored(f"results/readings/{name}")
+    assert not _ignored("results/README.md") and _ignored("results/README+seeds=2.md")
+    assert _ignored("results/readings/best-1/cliff/curves.png")

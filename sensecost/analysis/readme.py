@@ -34,6 +34,18 @@ from sensecost.runner.outputs import write_atomic
 
 #: Per-episode data (``--tidy``), large and not committed: not an input of the page.
 EPISODE_FILES = ("episodes.csv", "evals.csv")
+#: What of an experiment's folder is kept in git (``.gitignore`` says the same, and a test
+#: checks that they agree): the figures and the tables. The rest (the data behind each
+#: figure, runs.csv, manifest.json) is written beside them and regenerated from the run
+#: cache by ``make figures``, which keeps committed results to a few MB.
+IN_GIT = ("*.png", "table.md", "summary.csv")
+
+
+def in_git(name: str) -> bool:
+    """Whether the output file ``name`` of an experiment's folder is kept in git."""
+    return any(Path(name).match(pattern) for pattern in IN_GIT)
+
+
 #: table.md is shown in full up to this many rows, else linked.
 MAX_TABLE_ROWS = 40
 #: Points whose claim sentences are listed one by one; with more, only the verdicts.
@@ -520,8 +532,11 @@ def section(exp: Experiment, root: Path) -> dict:
         "files": [
             (p.name, f"{folder}/{p.name}")
             for p in _input_files(exp.folder)
-            if not ranked or p.name in PUBLISHED
+            if (p.name in PUBLISHED if ranked else in_git(p.name))
         ],
+        "local_files": []
+        if ranked
+        else [p.name for p in _input_files(exp.folder) if not in_git(p.name)],
     }
 
 
