@@ -92,3 +92,20 @@ def assert_same_runs(got: dict, want: dict) -> None:
 
 def tmp_files(*folders: Path) -> list[Path]:
     return [p for folder in folders for p in Path(folder).rglob("*.tmp")]
+
+
+#: A legal slow spec: on a 40-cell corridor a random walk (epsilon 1 throughout) needs
+#: about 1,600 steps to the goal, so each of the 8 runs takes about a tenth of a second.
+SLOW = """\
+name: slow
+episodes: 1500
+seeds: 4
+max_steps: 4000
+epsilon: {start: 1.0, decay: const}
+eval: {every: 0, episodes: 1, final_episodes: 2, trajectory_episodes: 0}
+envs:
+  - {name: corridor, map: ["S.......................................G"]}
+agents:
+  q: {kind: q}
+  ours: {kind: skip, k_max: 3}
+"""

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from _runner_helpers import (
     SENSECOST,
+    SLOW,
     TINY_SPEC,
     assert_same_runs,
     flat,
@@ -25,22 +26,6 @@ from _runner_helpers import (
 from sensecost.runner import load_spec
 from sensecost.runner.execute import execute
 from sensecost.runner.matrix import expand
-
-#: A legal slow spec: on a 40-cell corridor a random walk (epsilon 1 throughout) needs
-#: about 1,600 steps to the goal, so each of the 8 runs takes about a tenth of a second.
-SLOW = """\
-name: slow
-episodes: 1500
-seeds: 4
-max_steps: 4000
-epsilon: {start: 1.0, decay: const}
-eval: {every: 0, episodes: 1, final_episodes: 2, trajectory_episodes: 0}
-envs:
-  - {name: corridor, map: ["S.......................................G"]}
-agents:
-  q: {kind: q}
-  ours: {kind: skip, k_max: 3}
-"""
 
 
 def _start(args):

@@ -316,22 +316,12 @@ def final_figure(
 ) -> Figure:
     """``plot_final`` of each metric, one panel per metric (a 2 x 2 grid for four), with
     the final greedy policies' mean over seeds and 95% CI."""
-    metrics = list(metrics)
-    ncols = 2 if len(metrics) > 1 else 1
-    nrows = -(-len(metrics) // ncols)
     n_envs = summary.env.nunique()
     width = max(4.5, 1.6 + 0.5 * n_envs * max(1, len(series(summary))) ** 0.5)
-    fig, grid = _panel_grid(None, axes, (nrows, ncols), (ncols * width, 0.9 + 3.0 * nrows))
-    handles: dict[str, object] = {}
-    for ax, metric in zip(grid.flat, metrics, strict=False):
-        plot_final(summary, metric, ax=ax)
-        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            handles.setdefault(label, handle)
-    for ax in list(grid.flat)[len(metrics) :]:
-        ax.set_visible(False)
-    _figure_legend(fig, handles)
-    fig.suptitle("Final greedy policy: mean over seeds, 95% CI")
-    return fig
+    return _metric_panels(
+        summary, list(metrics), plot_final, axes, width, 0.9,
+        "Final greedy policy: mean over seeds, 95% CI",
+    )  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- sweeps
@@ -380,21 +370,29 @@ def sweep_figure(
     axes=None,
 ) -> Figure:
     """``plot_sweep`` of each metric, one panel per metric, one legend below."""
-    metrics = list(metrics)
+    width = max(4.5, 1.5 + 0.8 * summary.point.nunique())
+    return _metric_panels(
+        summary, list(metrics), plot_sweep, axes, width, 1.2,
+        "Final greedy policy against the sweep point: mean over seeds, 95% CI",
+    )  # fmt: skip
+
+
+def _metric_panels(summary, metrics, plot, axes, width, top, title) -> Figure:
+    """``plot(summary, metric, ax=...)`` for each metric, in a grid of two columns (one for
+    a single metric) of panels ``width`` inches wide plus ``top`` inches for the title,
+    one legend below for every series drawn, and ``title`` above."""
     ncols = 2 if len(metrics) > 1 else 1
     nrows = -(-len(metrics) // ncols)
-    points = summary.point.nunique()
-    width = max(4.5, 1.5 + 0.8 * points)
-    fig, grid = _panel_grid(None, axes, (nrows, ncols), (ncols * width, 1.2 + 3.0 * nrows))
+    fig, grid = _panel_grid(None, axes, (nrows, ncols), (ncols * width, top + 3.0 * nrows))
     handles: dict[str, object] = {}
     for ax, metric in zip(grid.flat, metrics, strict=False):
-        plot_sweep(summary, metric, ax=ax)
+        plot(summary, metric, ax=ax)
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(label, handle)
     for ax in list(grid.flat)[len(metrics) :]:
         ax.set_visible(False)
     _figure_legend(fig, handles)
-    fig.suptitle("Final greedy policy against the sweep point: mean over seeds, 95% CI")
+    fig.suptitle(title)
     return fig
 
 

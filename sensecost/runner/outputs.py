@@ -270,14 +270,7 @@ def fresh_results(
         return None
     if note.get("cache_sha256") != cache_fingerprint({r["key"] for r in runs}, cache):
         return None  # a run file is missing, or written since the outputs were made
-    listed = manifest.get("outputs") or {}
-    files = [*listed.get("tables", []), *listed.get("figures", {})]
-    if tidy:
-        record = manifest.get("tidy") or {}
-        if record.get("format") != tidy_format:
-            return None
-        files += record.get("files", [])
-    if not all((out_dir / f).exists() for f in files):
+    if not _outputs_exist(out_dir, manifest, tidy, tidy_format):
         return None
     return Results(out_dir, cache=cache)
 
@@ -359,6 +352,12 @@ def up_to_date(
         plan.points, plan.tasks, stored, errors or {}
     ):
         return False
+    return _outputs_exist(plan.out_dir, manifest, tidy, tidy_format)
+
+
+def _outputs_exist(out_dir: Path, manifest: dict, tidy: bool, tidy_format: str) -> bool:
+    """Whether every output ``manifest`` lists (tables, figures, and with ``tidy`` the
+    per-episode files in ``tidy_format``) exists in ``out_dir``."""
     listed = manifest.get("outputs") or {}
     files = [*listed.get("tables", []), *listed.get("figures", {})]
     if tidy:
@@ -366,7 +365,7 @@ def up_to_date(
         if record.get("format") != tidy_format:
             return False
         files += record.get("files", [])
-    return all((plan.out_dir / f).exists() for f in files)
+    return all((Path(out_dir) / f).exists() for f in files)
 
 
 # ----------------------------------------------------------------------------- analyses
@@ -376,28 +375,28 @@ def _report(spec):
     return getattr(spec, "report", None)
 
 
-def baseline_agent(spec, runs: pd.DataFrame) -> str | None:
-    """The agent others are compared with: the report block's ``baseline``, else the
-    first agent of kind q; None if there is none."""
+def _agent_in_role(spec, runs: pd.DataFrame, field: str, kind: str) -> str | None:
+    """The agent the report block names in ``field``, else the first agent of ``kind``
+    (None if there is none)."""
     report = _report(spec)
     agents = list(dict.fromkeys(runs.agent))
-    wanted = getattr(report, "baseline", None) if report is not None else None
+    wanted = getattr(report, field, None) if report is not None else None
     if wanted in agents:
         return wanted
     kinds = dict(zip(runs.agent, runs.kind, strict=True))
-    return next((a for a in agents if kinds[a] == "q"), None)
+    return next((a for a in agents if kinds[a] == kind), None)
+
+
+def baseline_agent(spec, runs: pd.DataFrame) -> str | None:
+    """The agent others are compared with: the report block's ``baseline``, else the
+    first agent of kind q; None if there is none."""
+    return _agent_in_role(spec, runs, "baseline", "q")
 
 
 def reference_agent(spec, runs: pd.DataFrame) -> str:
     """The agent whose probability of improvement over the others is reported: the
     report block's ``method``, else the first agent of kind skip, else the first agent."""
-    report = _report(spec)
-    agents = list(dict.fromkeys(runs.agent))
-    wanted = getattr(report, "method", None) if report is not None else None
-    if wanted in agents:
-        return wanted
-    kinds = dict(zip(runs.agent, runs.kind, strict=True))
-    return next((a for a in agents if kinds[a] == "skip"), agents[0])
+    return _agent_in_role(spec, runs, "method", "skip") or runs.agent.iloc[0]
 
 
 def with_labels(frame: pd.DataFrame, summary: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
