@@ -43,7 +43,7 @@ FIELD_KINDS: dict[str, tuple[str, ...]] = {
     "obs_cost": ("amrl", "atm"),
     "planning_steps": ("atm",),
     "model_visits": ("atm",),
-    "legacy_terminal_updates": ("q", "skip", "fixed"),
+    "legacy_terminal_updates": ("q", "skip", "fixed", "temporl"),
     "intermediate_updates": ("q", "skip", "fixed"),
 }
 #: kind -> the values it fixes whatever the spec says (and may not be set).

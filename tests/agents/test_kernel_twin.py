@@ -77,7 +77,7 @@ def test_the_product_is_complete():
     # 2 * 2 * 3 * 2 * 2 * 2 * 2 * 2 for skip; q and fixed take the five options that apply
     # to them; temporl fixes its cost and updates and keeps k_ties and tie_break
     counts = {kind: sum(k == kind for k, _ in CASES) for kind in BASE}
-    assert counts == {"skip": 384, "q": 32, "fixed": 32, "temporl": 4}
+    assert counts == {"skip": 384, "q": 32, "fixed": 32, "temporl": 8}
     assert MAPS["deterministic"].is_deterministic
     assert not MAPS["slip-any"].is_deterministic and not MAPS["slip-other"].is_deterministic
     # the two slip_to maps really differ (the DP check of their values is in test_solve)

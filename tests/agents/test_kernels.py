@@ -367,7 +367,7 @@ def test_temporl_refuses_the_values_it_fixes(field, value):
         ("skip", "k", 3),
         ("skip", "obs_cost", 0.1),
         ("temporl", "cost_mode", "observation_cost"),
-        ("temporl", "legacy_terminal_updates", True),
+        ("temporl", "obs_cost", 0.1),
         ("amrl", "cost", 0.1),
         ("amrl", "intermediate_updates", False),
     ],
