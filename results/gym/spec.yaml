@@ -79,6 +79,7 @@ agents:
     k_max: 7
     tie_break: random
     k_ties: random
+    legacy_terminal_updates: false
     gamma: null
     alpha: null
     epsilon: null

@@ -3,7 +3,7 @@
 name: temporl
 description: TempoRL's tabular setting and metrics (normalised AUC, decisions, speed-up)
 episodes: 10000
-seeds: 20
+seeds: 100
 root_seed: 0
 max_steps: 100
 gamma: 0.99
@@ -55,7 +55,17 @@ agents:
     kind: temporl
     k_max: 7
     tie_break: random
+    k_ties: largest
+    legacy_terminal_updates: true
+    gamma: null
+    alpha: null
+    epsilon: null
+  temporl-rule:
+    kind: temporl
+    k_max: 7
+    tie_break: random
     k_ties: random
+    legacy_terminal_updates: false
     gamma: null
     alpha: null
     epsilon: null
