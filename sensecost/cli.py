@@ -1464,7 +1464,7 @@ def reproduce(
         )
         return outcome
 
-    from sensecost.pipeline.study import NotCached, PublishedStudy
+    from sensecost.pipeline.study import NotCached, PublishedStudy, check_study
     from sensecost.pipeline.study import study as run_study
     from sensecost.report.claims import report_of
 
@@ -1494,6 +1494,11 @@ def reproduce(
             continue
         p = _plan(f, out, episodes, seeds)
         ranked = p.points[0].spec.report is not None and p.points[0].spec.report.rank is not None
+        if ranked and study:
+            try:  # a study that could not be completed is refused before anything runs
+                check_study(p.points[0].spec, p.points[0].spec.report, folder)
+            except SpecError as exc:
+                raise fail(f"{f}: {exc}") from None
         if ranked and not study:
             try:
                 done.append(Experiment(p.out_dir, cached_only(p)))

@@ -152,17 +152,22 @@ def runs_digest(tasks: Sequence[RunTask], stored: set[str]) -> str:
     return hashlib.sha256(json.dumps(rows).encode()).hexdigest()
 
 
-def inputs_digest(points, tasks: Sequence[RunTask], stored: set[str], errors: dict) -> str:
+def inputs_digest(
+    points, tasks: Sequence[RunTask], stored: set[str], errors: dict, figures: bool = True
+) -> str:
     """sha256 of what an experiment's outputs are made from: every point's resolved spec,
     every task's labels and key, which runs are stored (and the errors of failed ones),
-    and ``analysis_version``."""
+    ``analysis_version``, and whether figures are drawn (``Plan.figures``)."""
+    parts = {
+        "analysis": analysis_version(),
+        "points": _spec_dumps(points),
+        "runs": runs_digest(tasks, stored),
+        "errors": sorted((k, v) for k, v in errors.items() if v),
+    }
+    if not figures:  # absent when drawn, so that the usual folders keep their digests
+        parts["figures"] = False
     blob = json.dumps(
-        {
-            "analysis": analysis_version(),
-            "points": _spec_dumps(points),
-            "runs": runs_digest(tasks, stored),
-            "errors": sorted((k, v) for k, v in errors.items() if v),
-        },
+        parts,
         sort_keys=True,
         default=str,
     )
@@ -314,7 +319,7 @@ def up_to_date(
         return False
     stored = stored_keys(plan.tasks, cache) if stored is None else stored
     if manifest.get("inputs_sha256") != inputs_digest(
-        plan.points, plan.tasks, stored, errors or {}
+        plan.points, plan.tasks, stored, errors or {}, plan.figures
     ):
         return False
     return _outputs_intact(plan.out_dir, manifest, tidy, tidy_format)
@@ -717,6 +722,8 @@ def render(
                 ("improvement.png", "improvement", "improvement.csv"),
             ):
                 figures[name] = {"kind": kind, "data": [data], "args": facts["aggregates"]}
+        if not plan.figures:
+            figures = {}
     published_frames = {}
     for name, frame in tables.items():  # as a reader of the file sees it: what is drawn
         text = csv_text(frame)
@@ -1012,7 +1019,7 @@ def _experiment_outputs(
             return out
     results, metas, corrupt = _load_stored(plan.tasks, cache, results)
     stored = {k for k in stored if k in results}
-    digest = inputs_digest(plan.points, plan.tasks, stored, errors)
+    digest = inputs_digest(plan.points, plan.tasks, stored, errors, plan.figures)
     old = read_manifest(plan.out_dir) or {}
     with publish.staged(plan.out_dir) as stage:
         frames, outputs, tidy_record = render(

@@ -39,6 +39,10 @@ class Plan:
     #: The file the user named, when the plan was rebuilt from a results folder's
     #: ``spec.yaml`` (``replan``); else the spec file itself.
     origin: Path | None = None
+    #: Whether the outputs include the figures; False for folders that no report shows
+    #: (the readings study's confirmations, replicates and map variants): their tables
+    #: and manifest are written, their figures are not drawn.
+    figures: bool = True
     _tasks: list[RunTask] | None = field(default=None, repr=False)
 
     @property

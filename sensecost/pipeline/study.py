@@ -120,10 +120,9 @@ class PublishedStudy:
         return pd.DataFrame(columns=["point", "env", "agent", "episode", "mean"])
 
 
-def confirm_root_seed(exp_results, report) -> tuple[int, int]:
-    """(the screen's root seed, the confirmation's); raises SpecError when they are the
-    same (the confirmation would rerun the screen's seeds)."""
-    screen = int((exp_results.manifest.get("spec") or {}).get("root_seed", 0) or 0)
+def confirm_root_seed(screen: int, report) -> tuple[int, int]:
+    """(the screen's root seed ``screen``, the confirmation's); raises SpecError when
+    they are the same (the confirmation would rerun the screen's seeds)."""
     confirm = report.rank.confirm_root_seed
     confirm = screen + 1 if confirm is None else int(confirm)
     if confirm == screen:
@@ -133,6 +132,28 @@ def confirm_root_seed(exp_results, report) -> tuple[int, int]:
             "to another value (or leave it out: the screen's plus one)."
         )
     return screen, confirm
+
+
+def check_study(spec, report, spec_folder: Path) -> None:
+    """Refuse, before anything is computed, a study that could not be completed: root
+    seeds that repeat (``study_roots``), or confirm specs (``rank.confirm``, beside the
+    spec in ``spec_folder``) that lack an env of the thesis' cells the screen scores or
+    one of its two agents. Raises SpecError."""
+    study_roots(int(spec.root_seed), report)
+    cells = sc.thesis_cells(report.tables)
+    needed = set(cells["env"]) & {env.label for env in spec.envs}
+    agents = {a for a in (report.baseline, report.method) if a is not None}
+    for name in report.rank.confirm:
+        loaded = load_spec(spec_folder / f"{name}.yaml")[0].spec
+        lacking = sorted(needed - {env.label for env in loaded.envs})
+        lacking += sorted(agents - set(loaded.agents))
+        if lacking:
+            raise SpecError(
+                f"the readings study's confirmation specs ({', '.join(report.rank.confirm)}) "
+                f"do not give every cell the screen scores: {name} lacks "
+                f"{', '.join(lacking)}. Name confirm specs (report.rank.confirm) whose envs "
+                "and agents include the screen's."
+            )
 
 
 def confirmation_settings(units: pd.DataFrame, top: int, cap: int) -> tuple[list, list]:
@@ -192,7 +213,8 @@ def _confirm_runs(setting_row, paths, specs, folder: Path, tag: str, extra: dict
         if "envs" in extra and callable(extra["envs"]):
             over["envs"] = extra["envs"](loaded)
         p = plan(spec, out=folder, overrides=over)
-        p = dataclasses.replace(p, out_dir=folder / tag / p.points[0].spec.name)
+        # a confirmation's figures are shown by no report: not drawn
+        p = dataclasses.replace(p, out_dir=folder / tag / p.points[0].spec.name, figures=False)
         keys |= {t.key for t in p.tasks}
         res = run(p)
         r = res.runs.copy()
@@ -209,12 +231,12 @@ def _confirm_runs(setting_row, paths, specs, folder: Path, tag: str, extra: dict
     return pd.concat(runs), pd.concat(evals), named, tables, keys
 
 
-def study_roots(exp_results, report) -> list[tuple[int, int]]:
+def study_roots(screen_root: int, report) -> list[tuple[int, int]]:
     """(screen root seed, confirmation root seed) of the study and of each replicate
     (``rank.replicates``: the screen rerun at that root seed, confirmed at the next);
     raises SpecError unless every root seed is distinct (two stages sharing a root seed
     would share their runs)."""
-    screen, confirm = confirm_root_seed(exp_results, report)
+    screen, confirm = confirm_root_seed(screen_root, report)
     pairs = [(screen, confirm)] + [(int(r), int(r) + 1) for r in report.rank.replicates]
     seen = [x for pair in pairs for x in pair]
     if len(set(seen)) != len(seen):
@@ -342,7 +364,8 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     digest = study_digest(exp_results, spec_folder, rank.confirm, overrides)
     if recorded_study_digest(folder) == digest and all((folder / n).exists() for n in STUDY_FILES):
         return {}
-    roots = study_roots(exp_results, report)
+    screen_root = int((exp_results.manifest.get("spec") or {}).get("root_seed", 0) or 0)
+    roots = study_roots(screen_root, report)
     main = _stage(exp_results, report, spec_folder, run, overrides, roots[0][1], folder)
     paths, roles, scored = main["paths"], main["roles"], main["scored"]
     short = dict(zip(paths, _short_names(paths), strict=True))
@@ -351,7 +374,7 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     for screen_root, confirm_root in roots[1:]:
         sub = folder / f"replicate-{screen_root}"
         p = plan(spec_file, out=folder, overrides={**(overrides or {}), "root_seed": screen_root})
-        p = dataclasses.replace(p, out_dir=sub)
+        p = dataclasses.replace(p, out_dir=sub, figures=False)
         stages.append(_stage(run(p), report, spec_folder, run, overrides, confirm_root, sub))
     shared_across = sum(
         len(a["keys"] & b["keys"]) for i, a in enumerate(stages) for b in stages[i + 1 :]

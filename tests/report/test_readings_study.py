@@ -1,6 +1,7 @@
 """The readings study's rules (sensecost.report.readings) and the trajectory facts of
 Figure 4.3 (sensecost.report.thesis_claims), on synthetic inputs that flip each verdict."""
 
+import json
 import math
 
 import numpy as np
@@ -264,6 +265,14 @@ def test_the_study_scores_confirms_on_fresh_seeds_and_reports(tmp_path):
             r["confirm_share"] >= 0.9 and (r["compared"] or r["screen_share"] >= 0.9)
         )
     assert (folder / "variant-maps" / "mini" / "manifest.json").exists()
+    # the screen's own folder has its figures; confirmations and map variants, which no
+    # report shows, have their tables and manifests but no figures
+    assert (folder / "final.png").exists()
+    unshown = [*folder.glob("confirm-*/mini"), folder / "variant-maps" / "mini"]
+    assert unshown and all((f / "summary.csv").exists() for f in unshown)
+    assert not [png for f in unshown for png in f.glob("*.png")]
+    assert all(not json.loads((f / "manifest.json").read_text())["outputs"]["figures"]
+               for f in unshown)  # fmt: skip
     readme = (out / "README.md").read_text()
     assert "Answers, one per factor" in readme
     # a second reproduce computes nothing and rewrites no file
