@@ -253,9 +253,18 @@ def _bootstrap(boot, tie_random, q, j, buf_s, boot_max, t, n_actions, n_k):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _stored(value, single):
+    """``value`` as a table stores it: rounded to float32 with ``single``
+    (``precision: float32``), else itself."""
+    if single:
+        return np.float64(np.float32(value))
+    return value
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _sub_sequence_updates(
     boot, tie_random, gamma, alpha, q, j, a, n, k, done, buf_s, buf_r, boot_max, c_obs, c_skip,
-    n_actions, n_k,
+    n_actions, n_k, single,
 ):  # fmt: skip
     """``skip_updates: all``: update J[s_i, a][t - i] for every sub-sequence i <= t < n.
 
@@ -284,7 +293,7 @@ def _sub_sequence_updates(
                 boot, tie_random, q, j, buf_s, boot_max, t, n_actions, n_k
             )
             at = uint64(row + t)
-            j[at] += alpha * (target - j[at])
+            j[at] = _stored(j[at] + alpha * (target - j[at]), single)
         t = n - 1
         g += disc * (buf_r[uint64(t)] + (c_skip if t > i else c_obs))
         disc *= gamma
@@ -296,7 +305,7 @@ def _sub_sequence_updates(
                     boot, tie_random, q, j, buf_s, boot_max, t, n_actions, n_k
                 )
             at = uint64(row + t)
-            j[at] += alpha * (target - j[at])
+            j[at] = _stored(j[at] + alpha * (target - j[at]), single)
 
 
 @njit(cache=True, nogil=True)
@@ -359,6 +368,7 @@ class SkipSettings(NamedTuple):
     boot: int  # a BOOT_ code (or RUNTIME)
     tie_random: int  # a bool (or RUNTIME)
     k_ties_largest: int  # a bool, or RUNTIME
+    single: int  # tables stored in float32 (a bool, or RUNTIME)
 
 
 class AmrlSettings(NamedTuple):
@@ -402,6 +412,7 @@ def _skip_settings(p, n_q: int, n_j: int) -> tuple:
         boot=int(p.skip_bootstrap) if is_skip else BOOT_Q,
         tie_random=bool(p.tie_random),
         k_ties_largest=False,
+        single=bool(p.single_precision),
     )
     greedy = learn._replace(
         learn=False,
@@ -412,6 +423,7 @@ def _skip_settings(p, n_q: int, n_j: int) -> tuple:
         cost_in_q=False,
         boot=BOOT_Q,
         k_ties_largest=RUNTIME if choose_k else False,
+        single=False,
     )
     return SKIP_FAMILY, tuple(learn), tuple(greedy)
 
@@ -431,8 +443,8 @@ SPECIALISED_WIDTHS = (4, 7)
 #: one compiled loop serves any agent (fewer compiles, a slower loop).
 GENERIC_SKIP = (
     SKIP_FAMILY,
-    tuple(SkipSettings(True, *[RUNTIME] * 12)),
-    tuple(SkipSettings(False, *[RUNTIME] * 12)),
+    tuple(SkipSettings(True, *[RUNTIME] * 13)),
+    tuple(SkipSettings(False, *[RUNTIME] * 13)),
 )
 
 
@@ -508,6 +520,7 @@ def _skip_episodes_impl(
     BOOT = f.boot
     TIE = f.tie_random
     LAST_K = f.k_ties_largest
+    SINGLE = f.single
 
     def impl(
         mdp, p, Q, J, si, sf, epsilons, rng, out, records, n_recorded, visits, n_visited, settings
@@ -516,6 +529,7 @@ def _skip_episodes_impl(
         boot = p.skip_bootstrap if BOOT == RUNTIME else BOOT
         tie = p.tie_random if TIE == RUNTIME else TIE
         last_k = p.k_ties_largest if LAST_K == RUNTIME else LAST_K
+        single = p.single_precision if SINGLE == RUNTIME else SINGLE
         if GENERIC:  # as ``_skip_settings`` derives them
             is_skip = p.kind == SKIP
             choose_k = is_skip and p.k_max > 1
@@ -656,7 +670,7 @@ def _skip_episodes_impl(
                         else:
                             target = r_q + gamma * _row_max(q, s1 * na, na)
                         at = uint64(s * na + a)
-                        q[at] += alpha * (target - q[at])
+                        q[at] = _stored(q[at] + alpha * (target - q[at]), single)
                     n += 1
                     s = s1
                     if term != CONTINUE and not done:
@@ -686,14 +700,14 @@ def _skip_episodes_impl(
                             boot_j = disc * _skip_value(boot, tie, q, j, s, best_q, na, nk)
                     if q_macro:
                         at = uint64(s0 * na + a)
-                        q[at] += alpha * (g_q + boot_q - q[at])
+                        q[at] = _stored(q[at] + alpha * (g_q + boot_q - q[at]), single)
                     if is_skip:
                         at = uint64((s0 * na + a) * nk + k - 1)
-                        j[at] += alpha * (g + boot_j - j[at])
+                        j[at] = _stored(j[at] + alpha * (g + boot_j - j[at]), single)
                         if keep:
                             _sub_sequence_updates(
                                 boot, tie, gamma, alpha, q, j, a, n, k, masked, buf_s, buf_r,
-                                boot_max, c_obs, c_skip, na, nk,
+                                boot_max, c_obs, c_skip, na, nk, single,
                             )  # fmt: skip
             o_ext[e] = ext
             o_tot[e] = tot

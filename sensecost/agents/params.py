@@ -67,6 +67,8 @@ class KernelParams(NamedTuple):
         planning_steps: ATM's Dyna planning updates per real step (0 for other kinds).
         model_visits: ATM measures after a step from a surely known state whose (state,
             action) pair it has tried fewer than this many times (0 for other kinds).
+        single_precision: Q and J store every updated value rounded to float32 (the
+            update's arithmetic is float64); the skip family only.
     """
 
     kind: int
@@ -87,6 +89,7 @@ class KernelParams(NamedTuple):
     obs_cost: float
     planning_steps: int = 0
     model_visits: int = 0
+    single_precision: bool = False
 
 
 def params_of(agent, max_steps: int) -> KernelParams:
@@ -113,6 +116,7 @@ def params_of(agent, max_steps: int) -> KernelParams:
         obs_cost=float(agent.obs_cost),
         planning_steps=int(agent.planning_steps) if code == ATM else 0,
         model_visits=int(agent.model_visits) if code == ATM else 0,
+        single_precision=agent.precision == "float32",
     )
 
 

@@ -35,6 +35,11 @@ class ListMDP:
         self.start_cum = kmdp.start_cum.tolist()
 
 
+def stored(p: KernelParams, value: float) -> float:
+    """``value`` as a table stores it: rounded to float32 with ``p.single_precision``."""
+    return float(np.float32(value)) if p.single_precision else value
+
+
 def choose(row: list[float], u_explore: float, u_pick: float, eps: float, tie_random: bool):
     """Epsilon-greedy index from two uniforms (see ``kernels._choose``)."""
     if u_explore < eps:
@@ -150,7 +155,7 @@ def skip_train_episode(mdp: ListMDP, p: KernelParams, Q, J, eps: float, rng):
                         target = r_q
                     else:
                         target = r_q + p.gamma * max(Q[s_next])
-                    Q[s_j][a] += p.alpha * (target - Q[s_j][a])
+                    Q[s_j][a] = stored(p, Q[s_j][a] + p.alpha * (target - Q[s_j][a]))
             s = s1
             if done:
                 break
@@ -160,10 +165,10 @@ def skip_train_episode(mdp: ListMDP, p: KernelParams, Q, J, eps: float, rng):
         boot_q = 0.0 if masked else disc * max(Q[s])
         boot_j = 0.0 if masked or p.kind != SKIP else disc * skip_value(p, Q, J, s)
         if not p.intermediate_updates:
-            Q[s0][a] += p.alpha * (g_q + boot_q - Q[s0][a])
+            Q[s0][a] = stored(p, Q[s0][a] + p.alpha * (g_q + boot_q - Q[s0][a]))
         if p.kind == SKIP:
             row = J[s0 * n_actions + a]
-            row[k - 1] += p.alpha * (g + boot_j - row[k - 1])
+            row[k - 1] = stored(p, row[k - 1] + p.alpha * (g + boot_j - row[k - 1]))
             if p.skip_updates_all:
                 for i in range(n):
                     sub, sub_disc = 0.0, 1.0
@@ -177,7 +182,9 @@ def skip_train_episode(mdp: ListMDP, p: KernelParams, Q, J, eps: float, rng):
                         else:
                             target = sub + sub_disc * skip_value(p, Q, J, states[last + 1])
                         row = J[states[i] * n_actions + a]
-                        row[last - i] += p.alpha * (target - row[last - i])
+                        row[last - i] = stored(
+                            p, row[last - i] + p.alpha * (target - row[last - i])
+                        )
     return (ext, tot, t, decisions, outcome, decisions), [], visited
 
 

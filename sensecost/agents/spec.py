@@ -45,6 +45,7 @@ FIELD_KINDS: dict[str, tuple[str, ...]] = {
     "model_visits": ("atm",),
     "legacy_terminal_updates": ("q", "skip", "fixed", "temporl"),
     "intermediate_updates": ("q", "skip", "fixed"),
+    "precision": ("q", "skip", "fixed", "temporl"),
 }
 #: kind -> the values it fixes whatever the spec says (and may not be set).
 KIND_VALUES: dict[str, dict[str, Any]] = {
@@ -169,6 +170,13 @@ class AgentSpec(Strict):
         "and has tried that (state, action) fewer than this many times, so the model "
         "learns every pair it uses (the paper's exploration by measuring; 50 is "
         "NmbrOptimiticTries of the authors' code). 0: measure only by measuring value.",
+    )
+    precision: Literal["float64", "float32"] = Field(
+        "float64",
+        description="q, skip, fixed, temporl: how Q and J store their values: float64, or "
+        "float32 (every updated value rounded to single precision, as a float32 array or "
+        "tensor keeps it; each update's arithmetic is float64). At gamma 1 values near 1 "
+        "tie sooner in float32 (the readings study's hypothesis H2).",
     )
     legacy_terminal_updates: bool = Field(
         False,

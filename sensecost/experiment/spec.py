@@ -176,6 +176,11 @@ class RankSpec(Strict):
         description="Hypothesis H3: rerun the closest setting with every stochastic map "
         "replaced by its alternative reconstruction (every free cell stochastic).",
     )
+    float32_tables: bool = Field(
+        True,
+        description="Hypothesis H2 (its second half): rerun the closest setting's "
+        "confirmation with every agent's tables in float32 (agents.*.precision: float32).",
+    )
     explain: list[str] = Field(
         default_factory=list,
         max_length=20,

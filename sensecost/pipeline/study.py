@@ -399,7 +399,24 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
             main["c_values"], {best["setting"]: best["setting"]}, scored, None, [best["protocol"]]
         )
         h3 = _h3_frame(original, variant)
-    hypotheses = _hypotheses_frame(effects, h3, short)
+    f32 = None
+    if rank.float32_tables:
+        row = rows.loc[best["setting"]].copy()
+        row["setting"] = best["setting"]
+        f32_extra = {**extra, "agents.*.precision": "float32"}
+        r, e, _, _, _ = _confirm_runs(row, paths, specs, folder, "float32", f32_extra, run)
+        single = sc.score_data(
+            sc.seed_values(r, e, roles),
+            {best["setting"]: best["setting"]},
+            scored,
+            None,
+            [best["protocol"]],
+        )
+        double = sc.score_data(
+            main["c_values"], {best["setting"]: best["setting"]}, scored, None, [best["protocol"]]
+        )
+        f32 = _h3_frame(double, single)
+    hypotheses = _hypotheses_frame(effects, h3, short, f32)
     cell_frame = _cell_frame(main["conf"], best["unit"])
     path_frame = _path_frame(main["c_runs"], best["setting"], exp_results.summary, roles)
 
@@ -409,6 +426,7 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
         answers=answers,
         effects=effects,
         h3=h3,
+        f32=f32,
         paths=paths,
         screen_n=main["screen_n"],
         confirm_n=main["confirm_n"],
@@ -483,7 +501,8 @@ def _path_frame(runs: pd.DataFrame, setting: str, summary: pd.DataFrame, roles: 
 
 
 def _h3_frame(original: sc.ScoreData, variant: sc.ScoreData) -> pd.DataFrame:
-    """Per env: the sum of z over its cells on the original maps and on the variants."""
+    """Per env: the sum of z over its cells in the original runs and in the variant's
+    (H3: the alternative maps; H2: float32 tables)."""
     rows = []
     zo, zv = sc.cell_z(original)[0], sc.cell_z(variant)[0]
     for env in dict.fromkeys(original.cells["env"]):
@@ -496,7 +515,7 @@ def _h3_frame(original: sc.ScoreData, variant: sc.ScoreData) -> pd.DataFrame:
     return frame
 
 
-def _hypotheses_frame(effects: pd.DataFrame, h3, short) -> pd.DataFrame:
+def _hypotheses_frame(effects: pd.DataFrame, h3, short, f32=None) -> pd.DataFrame:
     rows = [
         {"hypothesis": "H1", "what": "protocol", **r}
         for r in effects[effects["factor"] == "protocol"].to_dict("records")
@@ -504,6 +523,19 @@ def _hypotheses_frame(effects: pd.DataFrame, h3, short) -> pd.DataFrame:
     for r in effects.to_dict("records"):
         if str(r["factor"]).endswith("tie_break"):
             rows.append({"hypothesis": "H2", "what": short.get(r["factor"], r["factor"]), **r})
+    if f32 is not None:
+        for r in f32.to_dict("records"):
+            rows.append(
+                {
+                    "hypothesis": "H2",
+                    "what": f"{r['env']} float32",
+                    "factor": "agents.*.precision",
+                    "level": "float32",
+                    "mean": r["variant"],
+                    "paired": r["change"],
+                    "pairs": 1,
+                }
+            )
     if h3 is not None:
         for r in h3.to_dict("records"):
             rows.append(

@@ -236,13 +236,6 @@ PUBLISHED = (
     "confirmed.csv",
     "hypotheses.csv",
 )
-#: Why hypothesis H2's float32 Q table is not tested (no such agent option exists).
-FLOAT32_NOT_TESTED = (
-    "a Q table in float32 is not tested: every table of sensecost's agents is float64, and "
-    "the numba kernels and their pure-Python twins (tests/agents/test_kernel_twin.py) are "
-    "compiled and checked for float64 tables; a float32 table would be a second kernel "
-    "variant to write and verify, not an option to set"
-)
 
 
 def _values_text(row, paths: Sequence[str]) -> str:
@@ -333,6 +326,27 @@ def h3_sentence(h3: pd.DataFrame, low: float, high: float) -> str:
     """H3's effect: the closest unit's score on the original maps and on the variants,
     called a change only when the variants' score falls outside the original's 95%
     bootstrap interval [low, high]."""
+    return variant_sentence(
+        "H3, the maps: with every free cell of each stochastic map stochastic", h3, low, high
+    )
+
+
+def float32_sentence(f32: pd.DataFrame, low: float, high: float) -> str:
+    """H2's float32 half: the closest unit's score with float64 and with float32 tables,
+    by the rule of ``h3_sentence``."""
+    return variant_sentence(
+        "H2, float32: with every agent's Q and J stored in float32 (agents.*.precision)",
+        f32,
+        low,
+        high,
+    )
+
+
+def variant_sentence(what: str, h3: pd.DataFrame, low: float, high: float) -> str:
+    """A variant's effect (``what``): the closest unit's score in its original runs and
+    in the variant's, per env and in all (``h3``: env, original, variant, change), called
+    a change only when the variant's score falls outside the original's 95% bootstrap
+    interval [low, high]."""
     total_o, total_v = float(h3["original"].sum()), float(h3["variant"].sum())
     per = "; ".join(
         f"{r['env']} {fmt(r['original'], 1)} to {fmt(r['variant'], 1)}"
@@ -350,9 +364,8 @@ def h3_sentence(h3: pd.DataFrame, low: float, high: float) -> str:
             f"interval, {fmt(low, 1)} to {fmt(high, 1)}"
         )
     return (
-        "H3, the maps: with every free cell of each stochastic map stochastic, the closest "
-        f"unit's score goes from {fmt(total_o, 1)} to {fmt(total_v, 1)} ({verdict}; per "
-        f"map: {per or 'no change'})."
+        f"{what}, the closest unit's score goes from {fmt(total_o, 1)} to "
+        f"{fmt(total_v, 1)} ({verdict}; per map: {per or 'no change'})."
     )
 
 
@@ -460,6 +473,7 @@ def study_markdown(
     effects: pd.DataFrame,
     h3: pd.DataFrame | None,
     paths: Sequence[str],
+    f32: pd.DataFrame | None = None,
     screen_n: int,
     confirm_n: int,
     roots: tuple[int, int],
@@ -585,9 +599,12 @@ def study_markdown(
         items.append(effect_sentence(effects, f, f"H2, {short[f]}"))
     if not ties:
         items.append("H2, tie-breaking: not swept in this study.")
-    items.append(f"H2, float32: {FLOAT32_NOT_TESTED}.")
+    best_row = confirmed.sort_values("score").iloc[0]
+    if f32 is not None and len(f32):
+        items.append(float32_sentence(f32, best_row["score_low"], best_row["score_high"]))
+    else:
+        items.append("H2, float32: not run in this study (`rank.float32_tables: false`).")
     if h3 is not None and len(h3):
-        best_row = confirmed.sort_values("score").iloc[0]
         items.append(h3_sentence(h3, best_row["score_low"], best_row["score_high"]))
     else:
         items.append("H3, the maps: not run in this study (`rank.map_variants: false`).")

@@ -143,3 +143,33 @@ def test_slip_to_changes_the_results():
     params = make_params("skip", **LEARNING, **BASE["skip"])
     any_, other = (train_agent(MAPS[m], params, **RUN) for m in ("slip-any", "slip-other"))
     assert digest(any_) != digest(other)
+
+
+#: ``precision: float32`` on every kind it applies to, with the options that decide which
+#: tables are stored where (each J update path, the observed-only Q update, TempoRL's
+#: sub-sequences), on every map: a smaller product than ``CASES``, the same check.
+FLOAT32_CASES = [
+    (kind, options)
+    for kind in BASE
+    for options in combinations(kind)
+    if options.get("tie_break", "random") == "random"
+    and options.get("cost_mode", "observation_cost") == "observation_cost"
+    and options.get("k_ties", "random") == "random"
+]
+
+
+@pytest.mark.parametrize(
+    ("kind", "options"), FLOAT32_CASES, ids=[case_id(*c) for c in FLOAT32_CASES]
+)
+def test_float32_tables_kernel_equals_twin_and_store_single_precision(kind, options):
+    params = make_params(kind, **LEARNING, **BASE[kind], **options, precision="float32")
+    double = make_params(kind, **LEARNING, **BASE[kind], **options)
+    differs = False
+    for mdp in MAPS.values():
+        kernel, twin = run_both(mdp, params, **RUN)
+        assert_identical(kernel, twin)
+        for table in kernel.tables.values():
+            assert np.any(table != 0)
+            assert np.array_equal(table, table.astype(np.float32).astype(np.float64))
+        differs |= digest(kernel) != digest(train_agent(mdp, double, **RUN))
+    assert differs  # rounding each stored value changes what is learned somewhere

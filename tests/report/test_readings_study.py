@@ -265,6 +265,14 @@ def test_the_study_scores_confirms_on_fresh_seeds_and_reports(tmp_path):
             r["confirm_share"] >= 0.9 and (r["compared"] or r["screen_share"] >= 0.9)
         )
     assert (folder / "variant-maps" / "mini" / "manifest.json").exists()
+    # H2's float32 half: the closest setting rerun with float32 tables, scored beside it
+    f32 = pd.read_csv(folder / "float32" / "mini" / "runs.csv")
+    assert set(f32["precision"]) == {"float32"} and set(f32["seed"]) == set(range(6))
+    hyp = pd.read_csv(folder / "hypotheses.csv")
+    assert set(hyp.loc[hyp["factor"] == "agents.*.precision", "what"]) == {
+        "cliff1 float32", "cliff1-stochastic float32"
+    }  # fmt: skip
+    assert "H2, float32: with every agent's Q and J stored in float32" in study
     # the screen's own folder has its figures; confirmations and map variants, which no
     # report shows, have their tables and manifests but no figures
     assert (folder / "final.png").exists()

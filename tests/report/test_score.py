@@ -271,6 +271,16 @@ def test_h3_calls_a_change_only_outside_the_originals_interval():
     assert "(farther, outside" in h3_sentence(h3, 28.0, 40.0)
 
 
+def test_float32_reads_its_score_change_by_the_same_rule():
+    from sensecost.report.readings import float32_sentence
+
+    f32 = pd.DataFrame({"env": ["m1"], "original": [30.0], "variant": [31.0]})
+    f32["change"] = f32["variant"] - f32["original"]
+    inside = float32_sentence(f32, 25.0, 35.0)
+    assert inside.startswith("H2, float32:") and "no change beyond noise" in inside
+    assert "(farther, outside" in float32_sentence(f32, 25.0, 30.5)
+
+
 def test_the_effect_sentence_names_the_level_that_brings_units_closest():
     from sensecost.report.readings import effect_sentence
 
