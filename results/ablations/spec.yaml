@@ -83,6 +83,7 @@ agents:
     cost_in_q: false
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -98,6 +99,7 @@ agents:
     skip_updates: chosen
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -122,6 +124,8 @@ variants:
     alpha: 0.5
     gamma: 0.99
     agents.*.legacy_terminal_updates: true
+  float32:
+    agents.*.precision: float32
 report:
   title: 'Why the numbers differ: one factor at a time'
   order: 5

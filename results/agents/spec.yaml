@@ -83,6 +83,7 @@ agents:
     cost_in_q: false
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -98,6 +99,7 @@ agents:
     skip_updates: chosen
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -107,6 +109,7 @@ agents:
     k_max: 7
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -119,6 +122,7 @@ agents:
     cost_in_q: true
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -131,6 +135,7 @@ agents:
     cost_in_q: true
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -143,6 +148,7 @@ agents:
     cost_in_q: true
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null

@@ -44,6 +44,7 @@ agents:
     skip_updates: chosen
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null

@@ -867,6 +867,7 @@ agents:
     cost_in_q: false
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -882,6 +883,7 @@ agents:
     skip_updates: chosen
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -891,6 +893,7 @@ agents:
     k_max: 7
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -903,6 +906,7 @@ agents:
     cost_in_q: true
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null

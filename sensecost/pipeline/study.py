@@ -136,24 +136,27 @@ def confirm_root_seed(screen: int, report) -> tuple[int, int]:
 
 def check_study(spec, report, spec_folder: Path) -> None:
     """Refuse, before anything is computed, a study that could not be completed: root
-    seeds that repeat (``study_roots``), or confirm specs (``rank.confirm``, beside the
-    spec in ``spec_folder``) that lack an env of the thesis' cells the screen scores or
-    one of its two agents. Raises SpecError."""
+    seeds that repeat (``study_roots``), confirm specs (``rank.confirm``, beside the spec
+    in ``spec_folder``) that together lack an env of the thesis' cells the screen
+    scores, or one that lacks either of its two agents. Raises SpecError."""
     study_roots(int(spec.root_seed), report)
     cells = sc.thesis_cells(report.tables)
     needed = set(cells["env"]) & {env.label for env in spec.envs}
     agents = {a for a in (report.baseline, report.method) if a is not None}
+    covered: set[str] = set()
+    lacking = []
     for name in report.rank.confirm:
         loaded = load_spec(spec_folder / f"{name}.yaml")[0].spec
-        lacking = sorted(needed - {env.label for env in loaded.envs})
-        lacking += sorted(agents - set(loaded.agents))
-        if lacking:
-            raise SpecError(
-                f"the readings study's confirmation specs ({', '.join(report.rank.confirm)}) "
-                f"do not give every cell the screen scores: {name} lacks "
-                f"{', '.join(lacking)}. Name confirm specs (report.rank.confirm) whose envs "
-                "and agents include the screen's."
-            )
+        covered |= {env.label for env in loaded.envs}
+        lacking += [f"{a} (in {name})" for a in sorted(agents - set(loaded.agents))]
+    lacking = sorted(needed - covered) + lacking
+    if lacking:
+        raise SpecError(
+            f"the readings study's confirmation specs ({', '.join(report.rank.confirm)}) "
+            f"do not give every cell the screen scores: they lack {', '.join(lacking)}. "
+            "Name confirm specs (report.rank.confirm) whose envs and agents include the "
+            "screen's."
+        )
 
 
 def confirmation_settings(units: pd.DataFrame, top: int, cap: int) -> tuple[list, list]:

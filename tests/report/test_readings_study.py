@@ -424,3 +424,28 @@ def test_a_clone_without_the_studys_runs_renders_the_same_page(tmp_path):
     assert result.exit_code == 0, result.output
     assert "make study" in result.output  # it says how to get the runs
     assert (out / "README.md").read_text() == page
+
+
+def test_confirmation_specs_together_cover_the_screened_maps(tmp_path):
+    from sensecost.experiment.load import SpecError, load_spec
+    from sensecost.pipeline.study import check_study
+
+    (tmp_path / "screen.yaml").write_text(
+        SCREEN.format(root=0, variants="false").replace("confirm: [mini]", "confirm: [a, b]")
+    )
+    for name, envs in (("a", "[cliff1]"), ("b", "[cliff1-stochastic]")):
+        (tmp_path / f"{name}.yaml").write_text(
+            MINI.replace("name: mini", f"name: {name}").replace(
+                "envs: [cliff1, cliff1-stochastic]", f"envs: {envs}"
+            )
+        )
+    spec = load_spec(tmp_path / "screen.yaml")[0].spec
+    check_study(spec, spec.report, tmp_path)  # each has half of the maps: together, all
+    (tmp_path / "b.yaml").write_text(
+        MINI.replace("name: mini", "name: b")
+        .replace("envs: [cliff1, cliff1-stochastic]", "envs: [cliff1-stochastic]")
+        .replace("  q: {kind: q, cost_mode: observation_cost, cost_in_q: false}\n", "")
+        .split("report:")[0]
+    )
+    with pytest.raises(SpecError, match=r"they lack q \(in b\)"):
+        check_study(spec, spec.report, tmp_path)
