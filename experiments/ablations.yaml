@@ -27,7 +27,6 @@ variants:
   legacy: {agents.*.legacy_terminal_updates: true}
   alpha0.5-legacy: {alpha: 0.5, agents.*.legacy_terminal_updates: true}
   temporl-code: {alpha: 0.5, gamma: 0.99, agents.*.legacy_terminal_updates: true}
-  float32: {agents.*.precision: float32}
 report:
   title: "Why the numbers differ: one factor at a time"
   order: 5
