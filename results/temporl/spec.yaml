@@ -47,6 +47,7 @@ agents:
     cost_in_q: false
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -56,6 +57,7 @@ agents:
     k_max: 7
     tie_break: random
     k_ties: largest
+    precision: float64
     legacy_terminal_updates: true
     gamma: null
     alpha: null
@@ -65,6 +67,7 @@ agents:
     k_max: 7
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null

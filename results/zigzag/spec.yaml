@@ -55,6 +55,7 @@ agents:
     cost_in_q: false
     intermediate_updates: true
     tie_break: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
@@ -70,6 +71,7 @@ agents:
     skip_updates: chosen
     tie_break: random
     k_ties: random
+    precision: float64
     legacy_terminal_updates: false
     gamma: null
     alpha: null
