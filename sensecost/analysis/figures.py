@@ -169,7 +169,7 @@ def series_colors(labels: Sequence[str], kinds: Sequence[str | None] | None = No
 def agent_colors(frame: pd.DataFrame) -> dict[str, str]:
     """agent -> colour (``series_colors`` over the frame's agents in order of appearance,
     by their ``kind`` where the frame has one): the colour table of every figure."""
-    agents = list(dict.fromkeys(frame["agent"]))
+    agents = list(dict.fromkeys(frame["agent"].tolist()))
     kinds = _kinds(frame)
     return series_colors(agents, [kinds.get(a) for a in agents])
 
@@ -178,7 +178,7 @@ def _kinds(frame: pd.DataFrame) -> dict[str, str | None]:
     """agent -> kind from a frame's ``agent`` and ``kind`` columns."""
     if "kind" not in frame.columns:
         return {}
-    return dict(zip(frame["agent"], frame["kind"], strict=True))
+    return dict(zip(frame["agent"].tolist(), frame["kind"].tolist(), strict=True))
 
 
 def point_style(i: int) -> tuple[object, str]:
@@ -291,7 +291,9 @@ def caption_of(fig: Figure) -> str | None:
 def points_note(frame: pd.DataFrame, sweep_points) -> str:
     """The title's note " (4 of 5 sweep points)" when ``frame`` holds fewer sweep points than the
     ``sweep_points`` of its spec (partial data, or a figure restricted to some), else ""."""
-    shown = [p for p in dict.fromkeys(frame["point"]) if p != ""] if "point" in frame else []
+    shown = (
+        [p for p in dict.fromkeys(frame["point"].tolist()) if p != ""] if "point" in frame else []
+    )
     if sweep_points and len(shown) < int(sweep_points):
         return f" ({len(shown)} of {int(sweep_points)} sweep points)"
     return ""
@@ -443,7 +445,7 @@ def sweep_axis(frame: pd.DataFrame) -> SweepAxis | None:
     distinct numbers, the axis is numeric: linear, or log (symlog with a zero) when the largest
     is at least ``LOG_RATIO`` times the smallest positive value; otherwise categorical.
     """
-    points = tuple(dict.fromkeys(frame["point"]))
+    points = tuple(dict.fromkeys(frame["point"].tolist()))
     if not points or points == ("",):
         return None
     firsts = frame.drop_duplicates("point")
@@ -513,7 +515,8 @@ def same_points(frame: pd.DataFrame, same=None) -> dict[tuple[str, str, str], tu
     ``same``: [env, agent, [points...]] groups whose runs are identical (``figure_args``);
     of a group, only its first point present in ``frame`` is drawn, standing for every
     point of the group present. Every other series stands for its own point."""
-    keys = list(dict.fromkeys(zip(frame["point"], frame["env"], frame["agent"], strict=True)))
+    cols = (frame["point"].tolist(), frame["env"].tolist(), frame["agent"].tolist())
+    keys = list(dict.fromkeys(zip(*cols, strict=True)))
     present = set(keys)
     out = {k: (k[0],) for k in keys}
     for env, agent, points in same or ():
@@ -532,7 +535,7 @@ def shared_notes(frame: pd.DataFrame, axis: SweepAxis | None, stands: dict) -> d
     if axis is None or len(axis.points) < 2:
         return {}
     notes = {}
-    for agent in dict.fromkeys(frame["agent"]):
+    for agent in dict.fromkeys(frame["agent"].tolist()):
         mine = [v for (p, e, a), v in stands.items() if a == agent]
         if mine and all(axis.name(v) == EVERY_POINT for v in mine):
             notes[agent] = f"same runs\nat {EVERY_POINT}"
@@ -710,7 +713,7 @@ def curves_figure(
     """Learning curves: a column per env (at most ``MAX_COLUMNS`` a row; more envs wrap
     onto further blocks of rows), a row per metric, one legend right of the panels
     (agents by colour; sweep points by line style), a caption below (``captions``)."""
-    envs = list(dict.fromkeys(curves.env)) if envs is None else list(envs)
+    envs = list(dict.fromkeys(curves.env.tolist())) if envs is None else list(envs)
     metrics = list(metrics)
     blocks, cols = _wrapped(len(envs))
     shape = (blocks * len(metrics), cols)
@@ -766,9 +769,9 @@ def _bar_layout(summary: pd.DataFrame, same=None):
     """Bars of a summary, env by env: [(env, [(point, agent, points stood for), ...])]
     (agents in order, each agent's points in sweep order)."""
     stands = same_points(summary, same)
-    agents = list(dict.fromkeys(summary.agent))
+    agents = list(dict.fromkeys(summary.agent.tolist()))
     out = []
-    for env in dict.fromkeys(summary.env):
+    for env in dict.fromkeys(summary.env.tolist()):
         bars = [
             (p, a, v) for agent in agents for (p, e, a), v in stands.items()
             if e == env and a == agent
@@ -995,7 +998,7 @@ def sweep_figure(
     )
     colors = agent_colors(summary)
     notes = shared_notes(summary, axis, same_points(summary, same))
-    envs = list(dict.fromkeys(summary.env))
+    envs = list(dict.fromkeys(summary.env.tolist()))
     sections = [("agent", _agent_entries(list(colors), colors, notes))]
     if len(envs) > 1:
         entries = []
@@ -1497,11 +1500,11 @@ def plot_improvement(
     row per other agent X ("X (point)" where the table has several sweep points) in its
     colour, a dashed line at 0.5. ``caption``: drawn under a new figure."""
     rows = table[table["tasks"] == tasks] if tasks is not None else table
-    references = list(dict.fromkeys(rows["reference"]))
+    references = list(dict.fromkeys(rows["reference"].tolist()))
     if len(references) != 1:
         raise ValueError(f"plot_improvement draws one reference, got {references}")
     reference = references[0]
-    agents = list(dict.fromkeys(rows["other"]))
+    agents = list(dict.fromkeys(rows["other"].tolist()))
     kinds = dict(zip(rows["other"], rows.get("other_kind", [None] * len(rows)), strict=True))
     ref_kind = rows["reference_kind"].iloc[0] if "reference_kind" in rows else None
     colors = series_colors([reference, *agents], [ref_kind, *(kinds.get(a) for a in agents)])

@@ -565,13 +565,13 @@ def png_bytes(fig) -> bytes:
 
 def _palette_png(rgb: np.ndarray) -> bytes:
     """The PNG of an RGB image with at most 256 colours (median cut, no dithering: the
-    same image gives the same bytes), a third of the size of the full-colour file."""
+    same image gives the same bytes), under half the size of the full-colour file."""
     from PIL import Image
 
     image = Image.fromarray(np.ascontiguousarray(rgb))
     small = image.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
     out = io.BytesIO()
-    small.save(out, format="PNG", optimize=True)
+    small.save(out, format="PNG")  # optimize=True: 10% smaller, 4 times slower
     return out.getvalue()
 
 
