@@ -124,8 +124,6 @@ variants:
     alpha: 0.5
     gamma: 0.99
     agents.*.legacy_terminal_updates: true
-  float32:
-    agents.*.precision: float32
 report:
   title: 'Why the numbers differ: one factor at a time'
   order: 5
