@@ -11,7 +11,11 @@ model ``M`` (S * A, S + 3): per (state, action) row the counts of each measured 
 state (columns 0..S-1), of steps that ended the episode (column ``S``), of all counted
 steps (``S + 1``) and the sum of their rewards (``S + 2``). Scratch ``sf`` (3 S + A,):
 the belief, the predicted next belief, ``V[s] = max_a Q[s, a]`` (kept in step with Q)
-and the belief-weighted Q of the current belief.
+and the belief-weighted Q of the current belief. Scratch ``si`` (S * A * (S + 1),): the
+model's index, per row ``r`` at ``r * (S + 1)`` the number of next states counted so far
+and then those states in increasing order (rebuilt from M when a driver starts, kept in
+step with M): the model's sums run over them alone, in the order a pass over every
+state would take, so they give the same bits at a fraction of the cost.
 
 One step (``b`` the belief, a distribution over states; ``j`` steps since the last
 measurement; the start is observed, for free):
@@ -120,11 +124,40 @@ def _belief_q(Q, b, qb):
 
 
 @njit(cache=True, nogil=True)
-def _predict(M, b, a, n_actions, out):
+def _index(M, si):
+    """Build the model's index ``si`` (see the module docstring) from the counts M."""
+    n_states = M.shape[1] - 3
+    width = n_states + 1
+    for row in range(M.shape[0]):
+        base = row * width
+        n = 0
+        for s1 in range(n_states):
+            if M[row, s1] > 0.0:
+                si[base + 1 + n] = s1
+                n += 1
+        si[base] = n
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _indexed(si, row, s1, n_states):
+    """Add next state ``s1``, counted for the first time in ``row``, to the index."""
+    base = row * (n_states + 1)
+    n = si[base]
+    i = n
+    while i > 0 and si[base + i] > s1:  # shift the larger ones up: the list stays sorted
+        si[base + 1 + i] = si[base + i]
+        i -= 1
+    si[base + 1 + i] = s1
+    si[base] = n + 1
+
+
+@njit(cache=True, nogil=True)
+def _predict(M, si, b, a, n_actions, out):
     """The next belief after ``a`` from ``b``, given that the episode goes on, into
     ``out``: ``sum_s b(s) M[s, a, s'] / n(s, a)``, normalised; a row without data keeps
     its mass where it is. If every row says the episode ends, ``out`` is ``b``."""
     n_states = b.shape[0]
+    width = n_states + 1
     for s1 in range(n_states):
         out[s1] = 0.0
     for s in range(n_states):
@@ -135,10 +168,10 @@ def _predict(M, b, a, n_actions, out):
             if n == 0.0:
                 out[s] += w
             else:
-                for s1 in range(n_states):
-                    c = M[row, s1]
-                    if c > 0.0:
-                        out[s1] += w * (c / n)
+                base = row * width
+                for i in range(si[base]):
+                    s1 = si[base + 1 + i]
+                    out[s1] += w * (M[row, s1] / n)
     total = 0.0
     for s1 in range(n_states):
         total += out[s1]
@@ -167,19 +200,20 @@ def _measuring_value(Q, V, b, qb):
 
 
 @njit(cache=True, nogil=True)
-def _plan(p, Q, M, V, rng):
+def _plan(p, Q, M, si, V, rng):
     """``p.planning_steps`` Dyna updates from the model (one draw each)."""
     n_states, n_actions = Q.shape
     n_pairs = n_states * n_actions
+    width = n_states + 1
     for _ in range(p.planning_steps):
         row = int(_random(rng) * n_pairs)
         n = M[row, n_states + 1]
         if n > 0.0:
             expected = 0.0
-            for s1 in range(n_states):
-                c = M[row, s1]
-                if c > 0.0:
-                    expected += c * V[s1]
+            base = row * width
+            for i in range(si[base]):
+                s1 = si[base + 1 + i]
+                expected += M[row, s1] * V[s1]
             s = row // n_actions
             a = row - s * n_actions
             target = M[row, n_states + 2] / n + p.gamma * (expected / n)
@@ -188,7 +222,9 @@ def _plan(p, Q, M, V, rng):
 
 
 @njit(cache=True, nogil=True)
-def _episodes(mdp, p, Q, M, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited):
+def _episodes(
+    mdp, p, Q, M, si, sf, epsilons, learn, rng, out, records, n_recorded, visits, n_visited
+):
     """Run ``len(epsilons)`` ATM episodes (see the module docstring); the arguments are
     those of ``kernels._episodes``. Returns the records written."""
     n_states, n_actions = Q.shape
@@ -227,7 +263,7 @@ def _episodes(mdp, p, Q, M, sf, epsilons, learn, rng, out, records, n_recorded, 
                 explored = u < eps
             else:
                 a = _pick(qb, 1.0, _random(rng), 0.0, p.tie_random)
-            _predict(M, b, a, n_actions, b2)
+            _predict(M, si, b, a, n_actions, b2)
             measure = explored or j + 1 >= p.k_max
             if not measure and point >= 0:
                 measure = M[point * n_actions + a, n_col] < p.model_visits
@@ -259,6 +295,8 @@ def _episodes(mdp, p, Q, M, sf, epsilons, learn, rng, out, records, n_recorded, 
             if learn:
                 if point >= 0 and (measure or term != CONTINUE):
                     row = point * n_actions + a
+                    if term == CONTINUE and M[row, s1] == 0.0:
+                        _indexed(si, row, s1, n_states)
                     M[row, s1 if term == CONTINUE else n_states] += 1.0
                     M[row, n_col] += 1.0
                     M[row, n_states + 2] += r
@@ -277,7 +315,7 @@ def _episodes(mdp, p, Q, M, sf, epsilons, learn, rng, out, records, n_recorded, 
                     if w > 0.0:
                         Q[k, a] += p.alpha * w * (target - Q[k, a])
                         _set_value(Q, V, k)
-                _plan(p, Q, M, V, rng)
+                _plan(p, Q, M, si, V, rng)
             if measure:
                 for k in range(n_states):
                     b[k] = 0.0
@@ -312,9 +350,10 @@ def evaluate(mdp, p, Q, M, si, sf, rng, n_episodes, n_recorded, out, records, vi
     """``n_episodes`` greedy episodes (the contract of ``kernels.evaluate``)."""
     n_states = Q.shape[0]
     _row_values(Q, sf[2 * n_states : 3 * n_states])
+    _index(M, si)
     greedy = np.zeros(n_episodes)
     return _episodes(
-        mdp, p, Q, M, sf, greedy, False, rng, out, records, n_recorded, visits, n_recorded
+        mdp, p, Q, M, si, sf, greedy, False, rng, out, records, n_recorded, visits, n_recorded
     )
 
 
@@ -340,6 +379,7 @@ def train(
     n_episodes = epsilons.shape[0]
     n_states = Q.shape[0]
     _row_values(Q, sf[2 * n_states : 3 * n_states])
+    _index(M, si)
     no_records = np.zeros((0, 5), dtype=np.int64)
     no_visits = np.zeros(0, dtype=np.int64)
     greedy = np.zeros(eval_episodes)
@@ -362,6 +402,7 @@ def train(
             p,
             Q,
             M,
+            si,
             sf,
             epsilons[start:stop],
             True,
@@ -381,7 +422,9 @@ def train(
                 e_outcome[point],
                 e_obs[point],
             )
-            _episodes(mdp, p, Q, M, sf, greedy, False, eval_rng, row, no_records, 0, no_visits, 0)
+            _episodes(
+                mdp, p, Q, M, si, sf, greedy, False, eval_rng, row, no_records, 0, no_visits, 0
+            )
             point += 1
         start = stop
 

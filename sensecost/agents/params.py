@@ -155,11 +155,12 @@ def kernel_tables(p: KernelParams, n_states: int, n_actions: int) -> tuple[tuple
 def scratch_sizes(p: KernelParams, n_states: int, n_actions: int) -> tuple[int, int]:
     """(int64, float64) scratch lengths of one run: the macro-step buffers of the skip
     family (states K + 1, rewards K), AMRL's predicted next state per (S * A) row, or
-    ATM's beliefs and values (``atm_kernel``: 3 S + A floats)."""
+    ATM's model index and its beliefs and values (``atm_kernel``: S + 1 ints per (S * A)
+    row, 3 S + A floats)."""
     if p.kind == AMRL:
         return n_states * n_actions, 1
     if p.kind == ATM:
-        return 1, 3 * n_states + n_actions
+        return n_states * n_actions * (n_states + 1), 3 * n_states + n_actions
     longest = max(p.k_max, p.fixed_k)
     return longest + 1, longest
 
