@@ -199,7 +199,7 @@ sweep:
 report:
   thesis_table: "4.1"
   rank: {{top: 1, confirm: [mini], confirm_seeds: 6, resamples: 200, protocols: [final, run],
-          map_variants: {variants},
+          map_variants: {variants}, float32_tables: {variants},
           explain: [cliff1/ours/success]}}
 """
 
