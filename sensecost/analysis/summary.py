@@ -201,23 +201,41 @@ def learning_speed(
     return out
 
 
+def _codes(values: pd.Series) -> np.ndarray:
+    """(N,) int64 codes of a column, equal exactly where the values are: a categorical's
+    own codes (no pass over its N values), else ``pd.factorize``'s."""
+    if isinstance(values.dtype, pd.CategoricalDtype):
+        return values.cat.codes.to_numpy().astype(np.int64)
+    return pd.factorize(values, sort=False)[0].astype(np.int64)
+
+
 def group_rows(frame: pd.DataFrame) -> dict[tuple, np.ndarray]:
-    """(point, env, agent) -> the row positions of that group, in order of appearance."""
-    codes = [pd.factorize(frame[c], sort=False)[0] for c in GROUP]
-    combined = codes[0].astype(np.int64)
+    """(point, env, agent) -> the row positions of that group, in order of appearance.
+
+    The frames of the outputs hold each run's rows together, and each group's runs one
+    after the other, so the groups are usually contiguous blocks: then they are found in
+    one pass (no sort of the N rows); otherwise by sorting the group keys."""
+    codes = [_codes(frame[c]) for c in GROUP]
+    combined = codes[0] + 1
     for c in codes[1:]:
-        combined = combined * (int(c.max()) + 2 if len(c) else 1) + c
+        combined = combined * (int(c.max()) + 2 if len(c) else 1) + (c + 1)
+    columns = [frame[c] for c in GROUP]
+    n = len(combined)
+    starts = np.flatnonzero(np.diff(combined)) + 1 if n else np.zeros(0, dtype=np.int64)
+    firsts = np.concatenate([[0], starts]) if n else starts
+    if len(np.unique(combined[firsts])) == len(firsts):  # one block per group
+        parts = np.split(np.arange(n), starts)
+        return {_key(columns, i): part for i, part in zip(firsts, parts, strict=True)}
     uniques, first, inverse = np.unique(combined, return_index=True, return_inverse=True)
     order = np.argsort(first, kind="stable")
     rows = np.argsort(inverse, kind="stable")
     bounds = np.cumsum(np.bincount(inverse, minlength=len(uniques)))
     parts = np.split(rows, bounds[:-1])
-    columns = [frame[c].to_numpy() for c in GROUP]
-    out = {}
-    for g in order:
-        i = first[g]
-        out[tuple(str(col[i]) for col in columns)] = parts[g]
-    return out
+    return {_key(columns, first[g]): parts[g] for g in order}
+
+
+def _key(columns: list[pd.Series], i: int) -> tuple[str, ...]:
+    return tuple(str(col.iat[int(i)]) for col in columns)
 
 
 def eval_matrices(
@@ -233,9 +251,13 @@ def eval_matrices(
     out = {}
     for key, rows in group_rows(evals).items():
         s, e, v = seeds[rows], episodes[rows], values[rows]
-        order = np.lexsort((e, s))
         useeds, ueps = np.unique(s), np.unique(e)
         if len(rows) == len(useeds) * len(ueps):
+            # a run's points are in order, and runs come by seed: then no sort is needed
+            ordered = len(rows) < 2 or bool(
+                np.all((np.diff(s) > 0) | ((np.diff(s) == 0) & (np.diff(e) > 0)))
+            )
+            order = slice(None) if ordered else np.lexsort((e, s))
             out[key] = (v[order].reshape(len(useeds), len(ueps)), ueps)
         else:  # ragged (seeds evaluated at different points): NaN where a seed has none
             table = pd.DataFrame({"seed": s, "episode": e, "v": v}).pivot_table(

@@ -222,3 +222,27 @@ def test_curves_keep_whole_sweep_points_within_the_row_budget(monkeypatch):
     assert sorted({k[0] for k in kept}) == ["k_max=2", "k_max=3"] and len(kept) == 4
     frame = curves.curve_frame(tasks, results)
     assert sorted(set(frame.point)) == ["k_max=2", "k_max=3"] and len(frame) <= curves.MAX_ROWS
+
+
+@pytest.mark.parametrize("layout", ["blocks", "interleaved"])
+@pytest.mark.parametrize("categorical", [True, False])
+def test_group_rows_gives_each_groups_rows_in_order_of_appearance(layout, categorical):
+    from sensecost.analysis.summary import group_rows
+
+    rng = np.random.default_rng(3)
+    keys = [("p1", "e1", "q"), ("p1", "e1", "ours"), ("p2", "e1", "q"), ("p1", "e2", "q")]
+    sizes = [5, 3, 4, 6]
+    labels = np.repeat(np.arange(len(keys)), sizes)
+    if layout == "interleaved":
+        labels = rng.permutation(labels)
+    frame = pd.DataFrame(
+        {name: [keys[i][j] for i in labels] for j, name in enumerate(("point", "env", "agent"))}
+    )
+    if categorical:
+        frame = frame.astype("category")
+    got = group_rows(frame)
+    seen = list(dict.fromkeys(keys[i] for i in labels))
+    assert list(got) == seen  # in order of first appearance
+    for key, rows in got.items():
+        expected = np.flatnonzero([keys[i] == key for i in labels])
+        assert np.array_equal(rows, expected)
