@@ -20,7 +20,7 @@ Conventions shared by every bootstrap below:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +31,7 @@ __all__ = [
     "Estimate",
     "bootstrap_ci",
     "crossing_episode",
+    "crossing_episodes",
     "curve_band",
     "downsample",
     "first_crossing",
@@ -465,14 +466,32 @@ def crossing_episode(
         crosses counts as +inf, so ``high`` (and ``low``) may be inf: "not within the
         training budget" at that confidence.
     """
+    return crossing_episodes(per_seed, episodes, [threshold], confidence, n_resamples, seed)[0]
+
+
+def crossing_episodes(
+    per_seed: np.ndarray,
+    episodes: np.ndarray,
+    thresholds: Sequence[float],
+    confidence: float = 0.95,
+    n_resamples: int = 2000,
+    seed: int = 0,
+) -> list[Estimate]:
+    """``crossing_episode`` at each of ``thresholds``, the same numbers as one call each
+    (the same resamples of the seeds), from one matrix of resampled mean curves."""
     ps = _as_2d(per_seed, "per_seed")
     ep = _check_curve_axes(episodes, ps.shape[1], "per_seed")
     alpha = _alpha(confidence)
     _check_resamples(n_resamples)
-    value = first_crossing(_seed_mean(ps), ep, threshold)
-    boot = _crossing_resamples(ps, ep, threshold, np.random.default_rng(seed), n_resamples)
-    low, high = _order_interval(boot, alpha)
-    return Estimate(value=value, low=low, high=high)
+    mean = _seed_mean(ps)
+    counts = _resample_counts(np.random.default_rng(seed), ps.shape[0], n_resamples)
+    means = _resampled_means(ps, counts)
+    out = []
+    for threshold in thresholds:
+        value = first_crossing(mean, ep, threshold)
+        low, high = _order_interval(_first_crossings(means, ep, threshold), alpha)
+        out.append(Estimate(value=value, low=low, high=high))
+    return out
 
 
 def _ratio(baseline: np.ndarray, method: np.ndarray) -> np.ndarray:

@@ -190,12 +190,14 @@ def learning_speed(
     """
     out = {}
     usable = limit is not None and np.isfinite(limit) and limit > 0 and per_seed.size > 0
-    for frac in SPEED_FRACTIONS:
-        name = f"episodes_to_{round(frac * 100)}"
-        if not usable:
+    names = [f"episodes_to_{round(frac * 100)}" for frac in SPEED_FRACTIONS]
+    if not usable:
+        for name in names:
             put_ci(out, name, (math.nan,) * 3)
-            continue
-        est = stats.crossing_episode(per_seed, episodes, frac * limit, seed=seed)
+        return out
+    thresholds = [frac * limit for frac in SPEED_FRACTIONS]
+    estimates = stats.crossing_episodes(per_seed, episodes, thresholds, seed=seed)
+    for name, est in zip(names, estimates, strict=True):
         value = math.inf if math.isnan(est.value) else est.value
         put_ci(out, name, (value, est.low, est.high))
     return out

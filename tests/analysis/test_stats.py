@@ -372,3 +372,20 @@ def test_curve_band_of_several_metrics_is_each_metrics():
         np.testing.assert_allclose(one.mean, both.mean[m], rtol=1e-12)
         np.testing.assert_allclose(one.low, both.low[m], rtol=1e-12)
         np.testing.assert_allclose(one.high, both.high[m], rtol=1e-12)
+
+
+def test_crossing_episodes_are_the_single_threshold_estimates():
+    rng = np.random.default_rng(5)
+    per_seed = np.cumsum(rng.random((12, 40)), axis=1) / 20
+    episodes = np.arange(1, 41) * 10
+    thresholds = [0.3, 0.7, 5.0]  # the last is never reached
+    many = stats.crossing_episodes(per_seed, episodes, thresholds, n_resamples=300, seed=2)
+    for threshold, est in zip(thresholds, many, strict=True):
+        one = stats.crossing_episode(per_seed, episodes, threshold, n_resamples=300, seed=2)
+        assert (est.value, est.low, est.high) == pytest.approx(
+            (one.value, one.low, one.high), nan_ok=True, abs=0
+        )
+    assert np.isnan(many[2].value) and np.isinf(many[2].high)
+    # a higher threshold is reached no sooner, in the estimate and in the interval
+    assert many[0].value <= many[1].value and many[0].low <= many[1].low
+    assert many[0].high <= many[1].high
