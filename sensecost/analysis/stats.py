@@ -436,7 +436,32 @@ def _crossing_resamples(
 ) -> np.ndarray:
     """(B,) first crossing of the seed-mean curve of each bootstrap resample; inf if never."""
     counts = _resample_counts(rng, per_seed.shape[0], n_resamples)
-    return _first_crossings(_resampled_means(per_seed, counts), episodes, threshold)
+    return _resampled_crossings(per_seed, counts, episodes, [threshold])[0]
+
+
+#: Evaluation points per block of ``_resampled_crossings``.
+CROSSING_BLOCK = 256
+
+
+def _resampled_crossings(
+    values: np.ndarray, counts: np.ndarray, episodes: np.ndarray, thresholds
+) -> list[np.ndarray]:
+    """Per threshold, (B,) the first crossing of each resample's seed-mean curve (inf if
+    never): ``_first_crossings(_resampled_means(values, counts), ...)``, computed a block
+    of ``CROSSING_BLOCK`` points at a time until every resample has crossed every
+    threshold, so that curves which get there early cost a few blocks, not the run."""
+    n_points = values.shape[1]
+    firsts = [np.full(counts.shape[0], np.inf) for _ in thresholds]
+    for start in range(0, n_points, CROSSING_BLOCK):
+        if all(np.isfinite(f).all() for f in firsts):
+            break
+        stop = min(n_points, start + CROSSING_BLOCK)
+        means = _resampled_means(values[:, start:stop], counts)
+        for threshold, first in zip(thresholds, firsts, strict=True):
+            todo = np.isinf(first)
+            found = _first_crossings(means[todo], episodes[start:stop], threshold)
+            first[todo] = found
+    return firsts
 
 
 def crossing_episode(
@@ -485,11 +510,11 @@ def crossing_episodes(
     _check_resamples(n_resamples)
     mean = _seed_mean(ps)
     counts = _resample_counts(np.random.default_rng(seed), ps.shape[0], n_resamples)
-    means = _resampled_means(ps, counts)
+    crossings = _resampled_crossings(ps, counts, ep, thresholds)
     out = []
-    for threshold in thresholds:
+    for threshold, boot in zip(thresholds, crossings, strict=True):
         value = first_crossing(mean, ep, threshold)
-        low, high = _order_interval(_first_crossings(means, ep, threshold), alpha)
+        low, high = _order_interval(boot, alpha)
         out.append(Estimate(value=value, low=low, high=high))
     return out
 

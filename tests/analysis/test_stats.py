@@ -389,3 +389,20 @@ def test_crossing_episodes_are_the_single_threshold_estimates():
     # a higher threshold is reached no sooner, in the estimate and in the interval
     assert many[0].value <= many[1].value and many[0].low <= many[1].low
     assert many[0].high <= many[1].high
+
+
+def test_blockwise_crossings_are_those_of_the_whole_resampled_curves():
+    # values in quarters: every sum is exact, so the blocks must give the very same bits
+    rng = np.random.default_rng(9)
+    n_seeds, n_points = 15, 3 * stats.CROSSING_BLOCK + 17
+    values = np.cumsum(rng.integers(0, 3, size=(n_seeds, n_points)), axis=1) / 4.0
+    values[:4] = 0.0  # some seeds never learn: some resamples never cross 150
+    episodes = np.arange(1, n_points + 1) * 5
+    counts = stats._resample_counts(np.random.default_rng(1), n_seeds, 400)
+    thresholds = [3.0, 150.0, 1e9]
+    whole = stats._resampled_means(values, counts)
+    got = stats._resampled_crossings(values, counts, episodes, thresholds)
+    for threshold, blockwise in zip(thresholds, got, strict=True):
+        assert np.array_equal(blockwise, stats._first_crossings(whole, episodes, threshold))
+    assert np.isinf(got[2]).all() and np.isfinite(got[0]).all()
+    assert np.isinf(got[1]).any() and np.isfinite(got[1]).any()
