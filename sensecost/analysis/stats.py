@@ -20,7 +20,7 @@ Conventions shared by every bootstrap below:
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +31,7 @@ __all__ = [
     "Estimate",
     "bootstrap_ci",
     "crossing_episode",
+    "crossing_episodes",
     "curve_band",
     "downsample",
     "first_crossing",
@@ -435,7 +436,32 @@ def _crossing_resamples(
 ) -> np.ndarray:
     """(B,) first crossing of the seed-mean curve of each bootstrap resample; inf if never."""
     counts = _resample_counts(rng, per_seed.shape[0], n_resamples)
-    return _first_crossings(_resampled_means(per_seed, counts), episodes, threshold)
+    return _resampled_crossings(per_seed, counts, episodes, [threshold])[0]
+
+
+#: Evaluation points per block of ``_resampled_crossings``.
+CROSSING_BLOCK = 256
+
+
+def _resampled_crossings(
+    values: np.ndarray, counts: np.ndarray, episodes: np.ndarray, thresholds
+) -> list[np.ndarray]:
+    """Per threshold, (B,) the first crossing of each resample's seed-mean curve (inf if
+    never): ``_first_crossings(_resampled_means(values, counts), ...)``, computed a block
+    of ``CROSSING_BLOCK`` points at a time until every resample has crossed every
+    threshold, so that curves which get there early cost a few blocks, not the run."""
+    n_points = values.shape[1]
+    firsts = [np.full(counts.shape[0], np.inf) for _ in thresholds]
+    for start in range(0, n_points, CROSSING_BLOCK):
+        if all(np.isfinite(f).all() for f in firsts):
+            break
+        stop = min(n_points, start + CROSSING_BLOCK)
+        means = _resampled_means(values[:, start:stop], counts)
+        for threshold, first in zip(thresholds, firsts, strict=True):
+            todo = np.isinf(first)
+            found = _first_crossings(means[todo], episodes[start:stop], threshold)
+            first[todo] = found
+    return firsts
 
 
 def crossing_episode(
@@ -465,14 +491,32 @@ def crossing_episode(
         crosses counts as +inf, so ``high`` (and ``low``) may be inf: "not within the
         training budget" at that confidence.
     """
+    return crossing_episodes(per_seed, episodes, [threshold], confidence, n_resamples, seed)[0]
+
+
+def crossing_episodes(
+    per_seed: np.ndarray,
+    episodes: np.ndarray,
+    thresholds: Sequence[float],
+    confidence: float = 0.95,
+    n_resamples: int = 2000,
+    seed: int = 0,
+) -> list[Estimate]:
+    """``crossing_episode`` at each of ``thresholds``, the same numbers as one call each
+    (the same resamples of the seeds), from one matrix of resampled mean curves."""
     ps = _as_2d(per_seed, "per_seed")
     ep = _check_curve_axes(episodes, ps.shape[1], "per_seed")
     alpha = _alpha(confidence)
     _check_resamples(n_resamples)
-    value = first_crossing(_seed_mean(ps), ep, threshold)
-    boot = _crossing_resamples(ps, ep, threshold, np.random.default_rng(seed), n_resamples)
-    low, high = _order_interval(boot, alpha)
-    return Estimate(value=value, low=low, high=high)
+    mean = _seed_mean(ps)
+    counts = _resample_counts(np.random.default_rng(seed), ps.shape[0], n_resamples)
+    crossings = _resampled_crossings(ps, counts, ep, thresholds)
+    out = []
+    for threshold, boot in zip(thresholds, crossings, strict=True):
+        value = first_crossing(mean, ep, threshold)
+        low, high = _order_interval(boot, alpha)
+        out.append(Estimate(value=value, low=low, high=high))
+    return out
 
 
 def _ratio(baseline: np.ndarray, method: np.ndarray) -> np.ndarray:
