@@ -356,11 +356,17 @@ def aggregate_table(
     95% CI (``stats.stratified_bootstrap``), and n_runs, n_tasks. Subsets: "all", then
     each task kind of ``kinds`` when the tasks have two or more."""
     frac = f"frac_ge_{near_optimal:g}"
-    statistics = {
-        "iqm": stats.iqm_of_all,
-        "mean": lambda s: float(np.mean(s)),
-        "median": lambda s: float(np.median(s)),
-        frac: lambda s: float(np.mean(s >= near_optimal)),
+    statistics = {  # each with its batched form (stats.stratified_bootstrap)
+        "iqm": (stats.iqm_of_all, stats.iqm_of_each),
+        "mean": (lambda s: float(np.mean(s)), lambda r: r.reshape(len(r), -1).mean(axis=1)),
+        "median": (
+            lambda s: float(np.median(s)),
+            lambda r: np.median(r.reshape(len(r), -1), axis=1),
+        ),
+        frac: (
+            lambda s: float(np.mean(s >= near_optimal)),
+            lambda r: (r.reshape(len(r), -1) >= near_optimal).mean(axis=1),
+        ),
     }
     rows = []
     for label, columns in _subsets(scores, kinds).items():
@@ -368,8 +374,10 @@ def aggregate_table(
             sub = np.asarray(s, dtype=float)[:, columns]
             row = {"tasks": label, "agent": agent, "kind": scores.agent_kinds.get(agent)}
             row["n_runs"], row["n_tasks"] = sub.shape
-            for name, fn in statistics.items():
-                est = stats.stratified_bootstrap(sub, fn, n_resamples=n_resamples, seed=seed)
+            for name, (fn, each) in statistics.items():
+                est = stats.stratified_bootstrap(
+                    sub, fn, n_resamples=n_resamples, seed=seed, batched=each
+                )
                 put_ci(row, name, est)
             rows.append(row)
     return pd.DataFrame(rows)

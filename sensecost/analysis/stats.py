@@ -604,12 +604,22 @@ def _check_scores(scores: np.ndarray, name: str = "scores") -> np.ndarray:
     return s
 
 
+def iqm_of_each(resamples: np.ndarray) -> np.ndarray:
+    """(B,) ``iqm_of_all`` of each of (B, n_runs, n_tasks) resamples, the same numbers."""
+    return iqm(resamples.reshape(len(resamples), -1), axis=1)
+
+
+#: Resamples of ``stratified_bootstrap`` a batched statistic takes at a time.
+BOOTSTRAP_BATCH = 250
+
+
 def stratified_bootstrap(
     scores: np.ndarray,
     statistic: Callable[[np.ndarray], float] = iqm_of_all,
     confidence: float = 0.95,
     n_resamples: int = 2000,
     seed: int = 0,
+    batched: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Estimate:
     """A statistic of scores across tasks with a stratified percentile bootstrap CI.
 
@@ -623,6 +633,9 @@ def stratified_bootstrap(
         confidence: two-sided coverage.
         n_resamples: bootstrap resamples.
         seed: seed of the resampling.
+        batched: the same statistic of each of (B, n_runs, n_tasks) resamples at once,
+            (B,) (``iqm_of_each`` for the default); the resamples are drawn as they are
+            without it, so the numbers are the same, in a fraction of the time.
 
     Returns:
         Estimate: ``value`` = ``statistic(scores)``, and the percentile interval.
@@ -633,7 +646,17 @@ def stratified_bootstrap(
     n_runs, n_tasks = s.shape
     rng = np.random.default_rng(seed)
     boot = np.empty(n_resamples)
-    for b in range(n_resamples):
+    if batched is None and statistic is iqm_of_all:
+        batched = iqm_of_each
+    if batched is not None:
+        idx = np.empty((min(BOOTSTRAP_BATCH, n_resamples), n_runs, n_tasks), dtype=np.int64)
+        for start in range(0, n_resamples, BOOTSTRAP_BATCH):
+            stop = min(n_resamples, start + BOOTSTRAP_BATCH)
+            for i in range(stop - start):  # one draw per resample, as below
+                idx[i] = rng.integers(0, n_runs, size=(n_runs, n_tasks))
+            block = np.broadcast_to(s, (stop - start, n_runs, n_tasks))
+            boot[start:stop] = batched(np.take_along_axis(block, idx[: stop - start], axis=1))
+    for b in range(n_resamples if batched is None else 0):
         idx = rng.integers(0, n_runs, size=(n_runs, n_tasks))
         boot[b] = statistic(np.take_along_axis(s, idx, axis=0))
     low, high = np.quantile(boot, [alpha, 1.0 - alpha])

@@ -406,3 +406,22 @@ def test_blockwise_crossings_are_those_of_the_whole_resampled_curves():
         assert np.array_equal(blockwise, stats._first_crossings(whole, episodes, threshold))
     assert np.isinf(got[2]).all() and np.isfinite(got[0]).all()
     assert np.isinf(got[1]).any() and np.isfinite(got[1]).any()
+
+
+@pytest.mark.parametrize("shape", [(20, 31), (5, 3), (7, 1)])
+def test_batched_stratified_bootstrap_gives_the_per_resample_numbers(shape):
+    rng = np.random.default_rng(11)
+    scores = rng.random(shape) / rng.choice([1.0, 3.0, 7.0], size=shape)
+    one_by_one = stats.stratified_bootstrap(scores, lambda s: stats.iqm_of_all(s), seed=4)
+    batched = stats.stratified_bootstrap(scores, seed=4)  # iqm_of_each, in batches
+    assert (batched.value, batched.low, batched.high) == (
+        one_by_one.value, one_by_one.low, one_by_one.high
+    )  # fmt: skip
+    median = stats.stratified_bootstrap(
+        scores, lambda s: float(np.median(s)), seed=4, n_resamples=600,
+        batched=lambda r: np.median(r.reshape(len(r), -1), axis=1),
+    )  # fmt: skip
+    loop = stats.stratified_bootstrap(
+        scores, lambda s: float(np.median(s)), seed=4, n_resamples=600
+    )
+    assert (median.low, median.high) == (loop.low, loop.high)
