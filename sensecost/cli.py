@@ -1436,10 +1436,13 @@ def reproduce(
     def results_of(p):
         """The plan's Results: its missing runs computed first (failures end the command)."""
         stored, total = cache_status(p, cache)
+        computed = 0
         if stored < total:
             _print_matrix(p, cache)
             result = run_plan(p, cache=cache, jobs=jobs, tidy=False)
             r = result.report
+            done = ("computed", "recomputed-corrupt")
+            computed = len({o.task.key for o in r.outcomes if o.status in done})
             for o in r.failed:
                 err_console.print(f"[red]failed:[/] {o.task.label}: {o.error}", highlight=False)
             if r.interrupted:
@@ -1457,8 +1460,9 @@ def reproduce(
                 outcome = experiment_outputs(p, cache)
             except OSError as exc:
                 raise fail(f"could not write the outputs in {p.out_dir}: {exc}") from None
+        distinct = len({t.key for t in p.tasks})  # a run that points share counted once
         console.print(
-            f"{p.name}: {total} runs ({total - stored} computed); outputs in {p.out_dir}/ "
+            f"{p.name}: {distinct} runs ({computed} computed); outputs in {p.out_dir}/ "
             f"({time.perf_counter() - t0:.1f} s)",
             highlight=False,
         )

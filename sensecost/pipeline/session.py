@@ -50,8 +50,10 @@ def cache_state(p: Plan, cache: Path) -> CacheState:
 
 
 def cache_status(p: Plan, cache: Path) -> tuple[int, int]:
-    """(stored runs, total runs) of a plan, counting each distinct run once; a file that
-    fails ``store.entry_state``'s check does not count as stored."""
+    """(stored runs, total runs) of a plan as ``CacheState`` counts them: each distinct
+    run once, except with an empty cache and the runs not yet built (then the total is
+    ``Plan.n_runs``, for a cheap "none stored"); a file that fails
+    ``store.entry_state``'s check does not count as stored."""
     state = cache_state(p, cache)
     return state.stored, state.total
 

@@ -432,3 +432,18 @@ def test_solve_picks_a_sweep_point(in_tmp):
     assert json.loads(second.output)["k_max"] == 5
     nope = cli("solve", spec, "--agent", "ours", "--point", "k_max=9")
     assert nope.exit_code == 2 and "points: k_max=1, k_max=5" in flat(nope.output)
+
+
+def test_reproduce_counts_a_run_that_points_share_once(in_tmp):
+    # two variants that change nothing: 2 points, 4 tasks, 2 distinct runs
+    text = MINI + "variants:\n  a: {}\n  b: {}\n"
+    exp = in_tmp / "experiments"
+    write_spec(exp, text, "mini.yaml")
+    args = ["reproduce", "--experiments", exp, "--out", in_tmp / "r", "--cache", in_tmp / "c"]
+    first = cli(*args, "--jobs", "1")
+    assert first.exit_code == 0, first.output
+    assert "mini: 2 runs (2 computed)" in flat(first.output)
+    (in_tmp / "r" / "mini" / "manifest.json").unlink()  # outputs rebuilt, runs cached
+    again = cli(*args, "--jobs", "1")
+    assert again.exit_code == 0, again.output
+    assert "mini: 2 runs (0 computed)" in flat(again.output)
