@@ -634,8 +634,9 @@ def stratified_bootstrap(
         n_resamples: bootstrap resamples.
         seed: seed of the resampling.
         batched: the same statistic of each of (B, n_runs, n_tasks) resamples at once,
-            (B,) (``iqm_of_each`` for the default); the resamples are drawn as they are
-            without it, so the numbers are the same, in a fraction of the time.
+            (B,) (``iqm_of_each`` for the default); without it ``statistic`` is applied
+            to each resample in turn. The draws are the same either way, and so are the
+            numbers.
 
     Returns:
         Estimate: ``value`` = ``statistic(scores)``, and the percentile interval.
@@ -646,19 +647,19 @@ def stratified_bootstrap(
     n_runs, n_tasks = s.shape
     rng = np.random.default_rng(seed)
     boot = np.empty(n_resamples)
-    if batched is None and statistic is iqm_of_all:
-        batched = iqm_of_each
-    if batched is not None:
-        idx = np.empty((min(BOOTSTRAP_BATCH, n_resamples), n_runs, n_tasks), dtype=np.int64)
-        for start in range(0, n_resamples, BOOTSTRAP_BATCH):
-            stop = min(n_resamples, start + BOOTSTRAP_BATCH)
-            for i in range(stop - start):  # one draw per resample, as below
-                idx[i] = rng.integers(0, n_runs, size=(n_runs, n_tasks))
-            block = np.broadcast_to(s, (stop - start, n_runs, n_tasks))
-            boot[start:stop] = batched(np.take_along_axis(block, idx[: stop - start], axis=1))
-    for b in range(n_resamples if batched is None else 0):
-        idx = rng.integers(0, n_runs, size=(n_runs, n_tasks))
-        boot[b] = statistic(np.take_along_axis(s, idx, axis=0))
+    if batched is None:
+        batched = (
+            iqm_of_each
+            if statistic is iqm_of_all
+            else lambda resamples: np.array([statistic(r) for r in resamples])
+        )
+    idx = np.empty((min(BOOTSTRAP_BATCH, n_resamples), n_runs, n_tasks), dtype=np.int64)
+    for start in range(0, n_resamples, BOOTSTRAP_BATCH):
+        stop = min(n_resamples, start + BOOTSTRAP_BATCH)
+        for i in range(stop - start):  # one draw per resample, in resample order
+            idx[i] = rng.integers(0, n_runs, size=(n_runs, n_tasks))
+        block = np.broadcast_to(s, (stop - start, n_runs, n_tasks))
+        boot[start:stop] = batched(np.take_along_axis(block, idx[: stop - start], axis=1))
     low, high = np.quantile(boot, [alpha, 1.0 - alpha])
     return Estimate(value=float(statistic(s)), low=float(low), high=float(high))
 

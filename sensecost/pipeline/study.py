@@ -388,37 +388,21 @@ def study(exp_results, report, spec_folder: Path, run, overrides: dict | None = 
     # --- the hypotheses
     units, extra, specs, rows = main["units"], main["extra"], main["specs"], main["rows"]
     effects = sc.paired_effects(units, units.set_index("unit")["screen_score"], main["factors"])
-    h3 = None
-    if rank.map_variants:
-        row = rows.loc[best["setting"]].copy()
-        row["setting"] = best["setting"]
-        var_extra = {**extra, "envs": variant_envs}
-        r, e, _, _, _ = _confirm_runs(row, paths, specs, folder, "variant-maps", var_extra, run)
-        v_values = sc.seed_values(r, e, roles)
-        variant = sc.score_data(
-            v_values, {best["setting"]: best["setting"]}, scored, None, [best["protocol"]]
+    row = rows.loc[best["setting"]].copy()
+    row["setting"] = best["setting"]
+
+    def rerun(tag: str, over: dict) -> pd.DataFrame:
+        """The closest setting's confirmation rerun with ``over`` into ``folder / tag``,
+        scored per env beside the original (``_variant_frame``)."""
+        r, e, _, _, _ = _confirm_runs(row, paths, specs, folder, tag, {**extra, **over}, run)
+        unit = ({best["setting"]: best["setting"]}, scored, None, [best["protocol"]])
+        return _variant_frame(
+            sc.score_data(main["c_values"], *unit),
+            sc.score_data(sc.seed_values(r, e, roles), *unit),
         )
-        original = sc.score_data(
-            main["c_values"], {best["setting"]: best["setting"]}, scored, None, [best["protocol"]]
-        )
-        h3 = _h3_frame(original, variant)
-    f32 = None
-    if rank.float32_tables:
-        row = rows.loc[best["setting"]].copy()
-        row["setting"] = best["setting"]
-        f32_extra = {**extra, "agents.*.precision": "float32"}
-        r, e, _, _, _ = _confirm_runs(row, paths, specs, folder, "float32", f32_extra, run)
-        single = sc.score_data(
-            sc.seed_values(r, e, roles),
-            {best["setting"]: best["setting"]},
-            scored,
-            None,
-            [best["protocol"]],
-        )
-        double = sc.score_data(
-            main["c_values"], {best["setting"]: best["setting"]}, scored, None, [best["protocol"]]
-        )
-        f32 = _h3_frame(double, single)
+
+    h3 = rerun("variant-maps", {"envs": variant_envs}) if rank.map_variants else None
+    f32 = rerun("float32", {"agents.*.precision": "float32"}) if rank.float32_tables else None
     hypotheses = _hypotheses_frame(effects, h3, short, f32)
     cell_frame = _cell_frame(main["conf"], best["unit"])
     path_frame = _path_frame(main["c_runs"], best["setting"], exp_results.summary, roles)
@@ -503,7 +487,7 @@ def _path_frame(runs: pd.DataFrame, setting: str, summary: pd.DataFrame, roles: 
     return pd.DataFrame(rows)
 
 
-def _h3_frame(original: sc.ScoreData, variant: sc.ScoreData) -> pd.DataFrame:
+def _variant_frame(original: sc.ScoreData, variant: sc.ScoreData) -> pd.DataFrame:
     """Per env: the sum of z over its cells in the original runs and in the variant's
     (H3: the alternative maps; H2: float32 tables)."""
     rows = []
@@ -526,27 +510,18 @@ def _hypotheses_frame(effects: pd.DataFrame, h3, short, f32=None) -> pd.DataFram
     for r in effects.to_dict("records"):
         if str(r["factor"]).endswith("tie_break"):
             rows.append({"hypothesis": "H2", "what": short.get(r["factor"], r["factor"]), **r})
-    if f32 is not None:
-        for r in f32.to_dict("records"):
+    variants = (
+        ("H2", f32, "float32", "agents.*.precision", "float32"),
+        ("H3", h3, "variant", "map", "every free cell stochastic"),
+    )
+    for hypothesis, frame, suffix, factor, level in variants:
+        for r in [] if frame is None else frame.to_dict("records"):
             rows.append(
                 {
-                    "hypothesis": "H2",
-                    "what": f"{r['env']} float32",
-                    "factor": "agents.*.precision",
-                    "level": "float32",
-                    "mean": r["variant"],
-                    "paired": r["change"],
-                    "pairs": 1,
-                }
-            )
-    if h3 is not None:
-        for r in h3.to_dict("records"):
-            rows.append(
-                {
-                    "hypothesis": "H3",
-                    "what": f"{r['env']} variant",
-                    "factor": "map",
-                    "level": "every free cell stochastic",
+                    "hypothesis": hypothesis,
+                    "what": f"{r['env']} {suffix}",
+                    "factor": factor,
+                    "level": level,
                     "mean": r["variant"],
                     "paired": r["change"],
                     "pairs": 1,
